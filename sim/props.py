@@ -1,0 +1,490 @@
+"""Parametric props generated in code with ``mujoco.MjSpec`` (no XML per size).
+
+Every function adds geoms to a spec and returns the exact ground truth of what it built, in the
+world frame (z up, metres). Terrain and props use geom group 1 and collision bits contype=1,
+conaffinity=1; robot geoms use groups 2-3 (see models/wheelchair/README.md), so a ray cast with
+``geomgroup=TERRAIN_GROUPS`` only sees the world.
+
+Ramp frame: origin at the centre of the bottom edge, x along the run (bottom -> top, horizontal),
+y to the left of x, z up. A ramp of horizontal run ``L`` and rise ``h`` has surface
+``z = b + x tan(theta) + y tan(phi)`` for 0 <= x <= L, |y| <= w/2 (``phi`` = cross slope).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+
+import mujoco
+import numpy as np
+
+from scenarios.model import ObstacleSpec, RampSpec, StairsSpec
+
+TERRAIN_GROUP = 1
+#: geomgroup mask for mj_ray that sees terrain and props (groups 0 and 1) but not robots.
+TERRAIN_GROUPS = np.array([1, 1, 0, 0, 0, 0], dtype=np.uint8)
+
+#: Traversability profiles: max running slope, min clear width, max cross slope (radians, metres).
+PROFILES = {
+    # The first paper (Sec. III-C): 1:8 = 7.13 deg running slope and 36 in = 0.915 m width.
+    "paper": {"max_slope": math.radians(7.13), "min_width": 0.915, "max_cross_slope": math.inf},
+    # ADA 2010 Standards 405.2 (1:12), 405.3 (cross slope 1:48), 405.5 (36 in clear width).
+    "ada2010": {"max_slope": math.atan(1 / 12), "min_width": 0.9144, "max_cross_slope": math.atan(1 / 48)},
+}
+
+
+def traversability(slope: float, width: float, cross_slope: float, profile: str) -> tuple[bool, tuple[str, ...]]:
+    """Verdict and reasons ("too_steep", "too_narrow", "cross_slope") under a named profile."""
+    p = PROFILES[profile]
+    reasons = []
+    if abs(slope) > p["max_slope"]:
+        reasons.append("too_steep")
+    if width < p["min_width"]:
+        reasons.append("too_narrow")
+    if abs(cross_slope) > p["max_cross_slope"]:
+        reasons.append("cross_slope")
+    return (not reasons), tuple(reasons)
+
+
+@dataclass(frozen=True)
+class RampTruth:
+    """Exact geometry of one ramp's sloped surface, in the frame named by ``frame``.
+
+    Attributes:
+        corners: (4, 3) [far_left, far_right, near_right, near_left] (clockwise from top-left as
+            seen from the near edge looking along the direction of travel). "Near" is the level
+            transition the chair reaches first (the bottom edge for an ascending ramp, the top edge
+            for a descending one); left/right are seen from the near edge looking at the far edge.
+        normal: (3,) unit surface normal pointing up.
+        near_centre, far_centre: (3,) centres of the near and far edges (c_n, c_f).
+        run_dir: (3,) unit horizontal direction of travel (near -> far, projected).
+        slope: running slope in radians (positive); cross_slope: radians.
+        width: metres between the side edges; length: metres along the slope (near -> far).
+        ascending: True when the far edge is higher than the near edge.
+        kind: "ramp", "van_ramp" or "curb_ramp"; frame: "world" or "cam".
+        traversable: {"paper": bool, "ada2010": bool}.
+    """
+
+    corners: np.ndarray
+    normal: np.ndarray
+    near_centre: np.ndarray
+    far_centre: np.ndarray
+    run_dir: np.ndarray
+    slope: float
+    cross_slope: float
+    width: float
+    length: float
+    ascending: bool
+    kind: str
+    frame: str = "world"
+    traversable: dict = field(default_factory=dict)
+
+    def transformed(self, T_new_old: np.ndarray, frame: str) -> "RampTruth":
+        R, t = T_new_old[:3, :3], T_new_old[:3, 3]
+        return RampTruth(
+            corners=self.corners @ R.T + t, normal=R @ self.normal,
+            near_centre=R @ self.near_centre + t, far_centre=R @ self.far_centre + t,
+            run_dir=R @ self.run_dir, slope=self.slope, cross_slope=self.cross_slope, width=self.width,
+            length=self.length, ascending=self.ascending, kind=self.kind, frame=frame,
+            traversable=dict(self.traversable),
+        )
+
+    def to_dict(self) -> dict:
+        return {
+            "corners": self.corners.tolist(), "normal": self.normal.tolist(),
+            "near_centre": self.near_centre.tolist(), "far_centre": self.far_centre.tolist(),
+            "run_dir": self.run_dir.tolist(), "slope": self.slope, "cross_slope": self.cross_slope,
+            "width": self.width, "length": self.length, "ascending": self.ascending, "kind": self.kind,
+            "frame": self.frame, "traversable": dict(self.traversable),
+        }
+
+
+@dataclass(frozen=True)
+class StairTruth:
+    """A flight of stairs (world frame). ``step_edges``: (n, 3) centre of each step's nosing."""
+
+    steps: int
+    riser: float
+    tread: float
+    width: float
+    ascending: bool
+    step_edges: np.ndarray
+    yaw: float
+
+    def to_dict(self) -> dict:
+        return {"steps": self.steps, "riser": self.riser, "tread": self.tread, "width": self.width,
+                "ascending": self.ascending, "step_edges": self.step_edges.tolist(), "yaw": self.yaw}
+
+
+@dataclass(frozen=True)
+class ObstacleTruth:
+    """An obstacle's class and oriented bounding box (world): centre (3,), yaw, size (l, w, h)."""
+
+    kind: str
+    centre: np.ndarray
+    yaw: float
+    size: np.ndarray
+    body: str | None = None  # body name when the obstacle moves
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "centre": self.centre.tolist(), "yaw": self.yaw, "size": self.size.tolist(),
+                "body": self.body}
+
+
+# --------------------------------------------------------------------------------------------
+# low-level helpers
+
+
+def _quat_yaw(yaw: float) -> list[float]:
+    return [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+
+
+def _rot_z(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _material(spec: mujoco.MjSpec, name: str, rgb, specular: float = 0.1, shininess: float = 0.1):
+    if spec.material(name) is None:
+        spec.add_material(name=name, rgba=[*map(float, rgb), 1.0], specular=specular, shininess=shininess)
+    return name
+
+
+def _terrain_geom(parent, name: str, **kw):
+    g = parent.add_geom(name=name, group=TERRAIN_GROUP, contype=1, conaffinity=1, **kw)
+    return g
+
+
+def add_box(spec, parent, name: str, centre, half_size, yaw: float = 0.0, rgb=(0.6, 0.6, 0.6), quat=None):
+    """A terrain box centred at ``centre`` (world or parent frame) with half sizes."""
+    mat = _material(spec, f"mat_{name}", rgb)
+    return _terrain_geom(parent, name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(map(float, centre)),
+                         size=list(map(float, half_size)), quat=quat if quat is not None else _quat_yaw(yaw),
+                         material=mat)
+
+
+def add_convex_mesh(spec, parent, name: str, vertices: np.ndarray, rgb, pos=(0, 0, 0), quat=(1, 0, 0, 0)):
+    """A convex polyhedron from its vertices (MuJoCo takes the convex hull for collision and faces)."""
+    spec.add_mesh(name=f"mesh_{name}", uservert=np.asarray(vertices, dtype=np.float64).ravel().tolist())
+    mat = _material(spec, f"mat_{name}", rgb)
+    return _terrain_geom(parent, name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"mesh_{name}",
+                         pos=list(pos), quat=list(quat), material=mat)
+
+
+def ramp_surface_point(origin: np.ndarray, yaw: float, x: float, y: float, slope: float, cross: float) -> np.ndarray:
+    """World point of the ramp surface at ramp-frame (x, y) (see the module docstring)."""
+    local = np.array([x, y, x * math.tan(slope) + y * math.tan(cross)])
+    return origin + _rot_z(yaw) @ local
+
+
+# --------------------------------------------------------------------------------------------
+# ramps
+
+
+def add_ramp(spec: mujoco.MjSpec, name: str, r: RampSpec, origin, rng: np.random.Generator | None = None,
+             kind: str | None = None, landing_extent: tuple[float, float] = (0.0, 0.0)) -> RampTruth:
+    """Add a straight ramp whose bottom-edge centre is at ``origin`` (world, z = bottom level).
+
+    Args:
+        spec: the scene spec.
+        name: unique prefix for the generated geoms.
+        r: ramp parameters.
+        origin: (3,) world position of the bottom-edge centre.
+        rng: generator for surface roughness (required when ``r.roughness_m > 0``).
+        kind: overrides ``r.kind`` in the ground truth.
+        landing_extent: (extra length, extra width) of the top landing beyond ``r.top_landing_m``
+            and ``r.width_m`` (descending scenes put the chair on it).
+
+    Returns:
+        The ramp's ground truth in the world frame.
+    """
+    origin = np.asarray(origin, dtype=np.float64)
+    L, w, th, phi, yaw = r.run_m, r.width_m, r.slope_rad, r.cross_slope_rad, r.yaw_rad
+    h = L * math.tan(th)
+    Rz = _rot_z(yaw)
+    b = origin[2]
+    # Wedge: top surface flush with the floor (or bottom landing) at x=0 and with the landing at x=L.
+    top = [(x, y, x * math.tan(th) + y * math.tan(phi)) for x in (0.0, L) for y in (-w / 2, w / 2)]
+    bottom = [(x, y, -b - 0.02) for x in (0.0, L) for y in (-w / 2, w / 2)]
+    add_convex_mesh(spec, spec.worldbody, f"{name}_surface", np.array(top + bottom), r.colour,
+                    pos=origin.tolist(), quat=_quat_yaw(yaw))
+    if r.roughness_m > 0:
+        if rng is None:
+            raise ValueError("add_ramp: roughness needs an rng")
+        _add_rough_skin(spec, name, r, origin, rng)
+    # Top landing (flush with the top edge).
+    land_len = r.top_landing_m + landing_extent[0]
+    land_w = w + landing_extent[1]
+    if land_len > 0:
+        c = origin + Rz @ np.array([L + land_len / 2, 0.0, 0.0])
+        ztop = b + h
+        add_box(spec, spec.worldbody, f"{name}_top_landing", [c[0], c[1], ztop / 2],
+                [land_len / 2, land_w / 2, ztop / 2], yaw=yaw, rgb=np.clip(np.array(r.colour) * 0.9, 0, 1))
+    if b > 0:
+        c = origin + Rz @ np.array([-1.0, 0.0, 0.0])
+        add_box(spec, spec.worldbody, f"{name}_bottom_landing", [c[0], c[1], b / 2], [1.0, land_w / 2, b / 2],
+                yaw=yaw, rgb=np.clip(np.array(r.colour) * 0.9, 0, 1))
+    # Side walls or curbs.
+    if r.sides != "open":
+        t = 0.1
+        for side in (-1, 1):
+            if r.sides == "walls":
+                hh = b + h + r.side_height_m
+                c = origin + Rz @ np.array([(L + r.top_landing_m) / 2, side * (w / 2 + t / 2), 0.0])
+                add_box(spec, spec.worldbody, f"{name}_wall_{side:+d}", [c[0], c[1], hh / 2],
+                        [(L + r.top_landing_m) / 2, t / 2, hh / 2], yaw=yaw, rgb=(0.7, 0.45, 0.35))
+            else:
+                ch = min(r.side_height_m, 0.1)
+                y0 = side * (w / 2 + t / 2)
+                zc = y0 * math.tan(phi)
+                cv = [(x, y0 + dy, x * math.tan(th) + zc + dz) for x in (0.0, L) for dy in (-t / 2, t / 2)
+                      for dz in (ch, -b - 0.02)]
+                add_convex_mesh(spec, spec.worldbody, f"{name}_curb_{side:+d}", np.array(cv), (0.75, 0.75, 0.72),
+                                pos=origin.tolist(), quat=_quat_yaw(yaw))
+    return ramp_truth(r, origin, kind or r.kind)
+
+
+def ramp_truth(r: RampSpec, origin, kind: str) -> RampTruth:
+    """Ground truth of the ramp ``r`` with bottom-edge centre ``origin`` (world)."""
+    origin = np.asarray(origin, dtype=np.float64)
+    L, w, th, phi, yaw = r.run_m, r.width_m, r.slope_rad, r.cross_slope_rad, r.yaw_rad
+    P = lambda x, y: ramp_surface_point(origin, yaw, x, y, th, phi)  # noqa: E731
+    bottom_l, bottom_r = P(0, w / 2), P(0, -w / 2)
+    top_l, top_r = P(L, w / 2), P(L, -w / 2)
+    fwd = _rot_z(yaw) @ np.array([1.0, 0.0, 0.0])
+    if r.direction == "ascending":
+        corners = np.stack([top_l, top_r, bottom_r, bottom_l])
+        near, far, run_dir, asc = (bottom_l + bottom_r) / 2, (top_l + top_r) / 2, fwd, True
+    else:
+        # Seen from the top: travel is -x, left is -y.
+        corners = np.stack([bottom_r, bottom_l, top_l, top_r])
+        near, far, run_dir, asc = (top_l + top_r) / 2, (bottom_l + bottom_r) / 2, -fwd, False
+    n = np.cross(top_r - bottom_r, bottom_l - bottom_r)
+    n = n / np.linalg.norm(n)
+    if n[2] < 0:
+        n = -n
+    trav = {p: traversability(th, w, phi, p)[0] for p in PROFILES}
+    return RampTruth(corners=corners, normal=n, near_centre=near, far_centre=far, run_dir=run_dir, slope=th,
+                     cross_slope=phi, width=w, length=L / math.cos(th), ascending=asc, kind=kind,
+                     traversable=trav)
+
+
+def _add_rough_skin(spec, name: str, r: RampSpec, origin: np.ndarray, rng: np.random.Generator) -> None:
+    """A height field laid on the ramp surface: smoothed Gaussian bumps of RMS ``roughness_m``."""
+    from scipy.ndimage import gaussian_filter
+
+    L, w, th = r.run_m / math.cos(r.slope_rad), r.width_m, r.slope_rad
+    nrow, ncol = max(8, int(w / 0.02)), max(8, int(L / 0.02))
+    z = gaussian_filter(rng.standard_normal((nrow, ncol)), sigma=2.0)
+    z = z / (z.std() + 1e-12) * r.roughness_m
+    zmin, zmax = float(z.min()), float(z.max())
+    spec.add_hfield(name=f"hf_{name}", size=[L / 2, w / 2, max(zmax - zmin, 1e-4), 0.001], nrow=nrow, ncol=ncol,
+                    userdata=((z - zmin) / max(zmax - zmin, 1e-9)).ravel().tolist())
+    centre = ramp_surface_point(origin, r.yaw_rad, r.run_m / 2, 0.0, th, r.cross_slope_rad)
+    # hfield rows run along its local y: rotate so local x = slope direction, then tilt by the slope.
+    q = np.zeros(4)
+    mujoco.mju_euler2Quat(q, np.array([0.0, -th, r.yaw_rad]), "XYZ")
+    _terrain_geom(spec.worldbody, f"{name}_rough", type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=f"hf_{name}",
+                  pos=(centre + np.array([0, 0, zmin - 0.0005])).tolist(), quat=q.tolist(),
+                  material=_material(spec, f"mat_{name}_surface", r.colour))
+
+
+def add_curb_ramp(spec: mujoco.MjSpec, name: str, r: RampSpec, origin) -> RampTruth:
+    """A curb ramp with flared sides (ADA 406): street at z=0, sidewalk at the ramp's rise.
+
+    The main ramp runs from the curb line (x=0) up to the sidewalk (x=L); each flare is the
+    triangle (0, w/2, 0) - (L, w/2, h) - (0, w/2 + F, h) with F = h / flare_slope (ADA 406.3: 1:10),
+    and the sidewalk fills everything else at height h.
+    """
+    origin = np.asarray(origin, dtype=np.float64)
+    truth = add_ramp(spec, name, r.model_copy(update={"top_landing_m": 0.0}), origin, kind="curb_ramp")
+    L, w, yaw = r.run_m, r.width_m, r.yaw_rad
+    h = r.rise
+    F = h / r.flare_slope
+    walk = (0.7, 0.7, 0.68)
+    for side in (-1, 1):
+        tri = np.array([(0, side * w / 2, 0.0), (L, side * w / 2, h), (0, side * (w / 2 + F), h)])
+        flat = np.array([(L, side * w / 2, h), (L, side * (w / 2 + F), h), (0, side * (w / 2 + F), h)])
+        for tag, poly in (("flare", tri), ("flat", flat)):
+            v = np.vstack([poly, poly * np.array([1, 1, 0]) + np.array([0, 0, -0.02])])
+            add_convex_mesh(spec, spec.worldbody, f"{name}_{tag}_{side:+d}", v, walk, pos=origin.tolist(),
+                            quat=_quat_yaw(yaw))
+        # Sidewalk beyond the flares along the curb.
+        c = origin + _rot_z(yaw) @ np.array([L / 2, side * (w / 2 + F + 1.5), 0.0])
+        add_box(spec, spec.worldbody, f"{name}_walk_{side:+d}", [c[0], c[1], h / 2], [L / 2, 1.5, h / 2], yaw=yaw,
+                rgb=walk)
+    c = origin + _rot_z(yaw) @ np.array([L + 1.5, 0.0, 0.0])
+    add_box(spec, spec.worldbody, f"{name}_walk_back", [c[0], c[1], h / 2], [1.5, w / 2 + F + 3.0, h / 2], yaw=yaw,
+            rgb=walk)
+    return truth
+
+
+def add_van(spec: mujoco.MjSpec, name: str, r: RampSpec, origin, floor_height: float) -> RampTruth:
+    """A van with its rear ramp deployed: the ramp rises from ``origin`` to the van floor.
+
+    The van (4.8 x 1.9 x 1.9 m body, open rear) stands beyond the ramp's top edge; the ramp's rise
+    is the floor height (run = floor / tan(slope) when ``slope_deg`` is given).
+    """
+    origin = np.asarray(origin, dtype=np.float64)
+    if r.slope_deg is not None:
+        run = floor_height / math.tan(r.slope_rad)
+    else:
+        run = r.run_m
+    rr = r.model_copy(update={"run_m": run, "rise_m": floor_height, "slope_deg": None, "top_landing_m": 0.0,
+                              "sides": "open"})
+    truth = add_ramp(spec, name, rr, origin, kind="van_ramp")
+    Rz = _rot_z(r.yaw_rad)
+    van_len, van_w, van_h, t = 4.8, 1.9, 1.9, 0.05
+    body = (0.85, 0.86, 0.9)
+    c0 = origin + Rz @ np.array([run + van_len / 2, 0.0, 0.0])
+
+    def box(tag, local_centre, half, rgb=body):
+        c = c0 + Rz @ np.asarray(local_centre, dtype=np.float64)
+        add_box(spec, spec.worldbody, f"{name}_{tag}", c, half, yaw=r.yaw_rad, rgb=rgb)
+
+    zf = floor_height
+    box("floor", [0, 0, zf / 2], [van_len / 2, van_w / 2, zf / 2], rgb=(0.25, 0.25, 0.27))
+    box("roof", [0, 0, zf + van_h - t / 2], [van_len / 2, van_w / 2, t / 2])
+    box("front", [van_len / 2 - t / 2, 0, zf + van_h / 2], [t / 2, van_w / 2, van_h / 2])
+    for side in (-1, 1):
+        box(f"side_{side:+d}", [0, side * (van_w / 2 - t / 2), zf + van_h / 2], [van_len / 2, t / 2, van_h / 2])
+        # Rear pillars beside the opening, narrower than the body so the ramp stays visible.
+        box(f"pillar_{side:+d}", [-van_len / 2 + t / 2, side * (van_w / 2 - 0.15), zf + van_h / 2],
+            [t / 2, 0.15, van_h / 2])
+    return truth
+
+
+# --------------------------------------------------------------------------------------------
+# stairs and obstacles
+
+
+def add_stairs(spec: mujoco.MjSpec, name: str, s: StairsSpec, origin) -> StairTruth:
+    """Straight stairs whose first nosing line (ascending) or top edge (descending) passes ``origin``.
+
+    Ascending: step i (1..n) is a box from the floor to height i*riser over x in [(i-1)t, it]
+    (the last one extended into a 1 m landing). Descending: a platform at height n*riser covers
+    x < 0 (the chair stands on it) and the steps go down along +x.
+    """
+    origin = np.asarray(origin, dtype=np.float64)
+    yaw = math.radians(s.yaw_deg)
+    Rz = _rot_z(yaw)
+    n, rise, tread, w = s.steps, s.riser_m, s.tread_m, s.width_m
+    edges = []
+    for i in range(1, n + 1):
+        if s.direction == "ascending":
+            x0, x1, top = (i - 1) * tread, i * tread + (1.0 if i == n else 0.0), i * rise
+            edges.append(origin + Rz @ np.array([x0, 0.0, top]))
+        else:
+            x0, x1, top = (i - 1) * tread, i * tread, (n - i) * rise
+            edges.append(origin + Rz @ np.array([x0, 0.0, (n - i + 1) * rise]))
+            if top <= 0:
+                continue
+        c = origin + Rz @ np.array([(x0 + x1) / 2, 0.0, 0.0])
+        add_box(spec, spec.worldbody, f"{name}_step{i}", [c[0], c[1], top / 2], [(x1 - x0) / 2, w / 2, top / 2],
+                yaw=yaw, rgb=s.colour)
+    if s.direction == "descending":
+        top = n * rise
+        c = origin + Rz @ np.array([-4.0, 0.0, 0.0])
+        add_box(spec, spec.worldbody, f"{name}_platform", [c[0], c[1], top / 2], [4.0, max(w, 8.0) / 2, top / 2],
+                yaw=yaw, rgb=s.colour)
+    return StairTruth(steps=n, riser=rise, tread=tread, width=w, ascending=s.direction == "ascending",
+                      step_edges=np.array(edges), yaw=yaw)
+
+
+def add_obstacle(spec: mujoco.MjSpec, name: str, o: ObstacleSpec) -> ObstacleTruth:
+    """Add one obstacle standing on the floor at (x, y); returns its class and bounding box."""
+    yaw = math.radians(o.yaw_deg)
+    l, w, h = o.size_m
+    x, y = o.x_m, o.y_m
+    body = None
+    if o.kind in ("box", "wall"):
+        add_box(spec, spec.worldbody, name, [x, y, h / 2], [l / 2, w / 2, h / 2], yaw=yaw, rgb=o.colour)
+        size = (l, w, h)
+    elif o.kind == "sloped_wall":
+        lean = math.radians(o.lean_deg)
+        q = np.zeros(4)
+        mujoco.mju_euler2Quat(q, np.array([0.0, lean, yaw]), "XYZ")
+        # A slab of thickness l leaning by `lean` about its local y axis; bottom edge on the floor.
+        zc = h / 2 * math.cos(lean)
+        off = _rot_z(yaw) @ np.array([h / 2 * math.sin(lean), 0.0, 0.0])
+        add_box(spec, spec.worldbody, name, [x + off[0], y + off[1], zc], [l / 2, w / 2, h / 2], quat=q.tolist(),
+                rgb=o.colour)
+        size = (l + h * abs(math.sin(lean)), w, h * math.cos(lean))
+    elif o.kind == "shoe":
+        add_box(spec, spec.worldbody, f"{name}_sole", [x, y, 0.02], [0.14, 0.05, 0.02], yaw=yaw, rgb=(0.1, 0.1, 0.1))
+        off = _rot_z(yaw) @ np.array([-0.06, 0.0, 0.0])
+        add_box(spec, spec.worldbody, f"{name}_upper", [x + off[0], y + off[1], 0.07], [0.08, 0.045, 0.035], yaw=yaw,
+                rgb=o.colour)
+        size = (0.28, 0.1, 0.105)
+    elif o.kind == "human":
+        mat = _material(spec, f"mat_{name}", o.colour)
+        R = _rot_z(yaw)
+        for side in (-1, 1):
+            p = np.array([x, y, 0.0]) + R @ np.array([0.0, side * 0.1, 0.0])
+            _terrain_geom(spec.worldbody, f"{name}_leg{side:+d}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                          fromto=[p[0], p[1], 0.06, p[0], p[1], 0.85], size=[0.06], material=mat)
+        add_box(spec, spec.worldbody, f"{name}_torso", [x, y, 1.2], [0.12, 0.2, 0.32], yaw=yaw, rgb=o.colour)
+        _terrain_geom(spec.worldbody, f"{name}_head", type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=[x, y, 1.63],
+                      size=[0.11], material=mat)
+        size = (0.3, 0.46, 1.74)
+    elif o.kind in ("u_block", "t_block"):
+        R = _rot_z(yaw)
+        t = min(l, w) * 0.3
+        if o.kind == "u_block":  # opening faces -x (towards a chair looking along +x)
+            parts = [([l / 2 - t / 2, 0], [t / 2, w / 2]), ([0, w / 2 - t / 2], [l / 2, t / 2]),
+                     ([0, -w / 2 + t / 2], [l / 2, t / 2])]
+        else:  # T: bar across (near the chair), stem going away along +x
+            parts = [([-l / 2 + t / 2, 0], [t / 2, w / 2]), ([t / 2, 0], [l / 2 - t / 2, t / 2])]
+        for k, (c, hs) in enumerate(parts):
+            p = np.array([x, y, 0.0]) + R @ np.array([c[0], c[1], 0.0])
+            add_box(spec, spec.worldbody, f"{name}_p{k}", [p[0], p[1], h / 2], [hs[0], hs[1], h / 2], yaw=yaw,
+                    rgb=o.colour)
+        size = (l, w, h)
+    elif o.kind == "two_wheel_robot":
+        # A small differential robot on two slide joints so it can be moved kinematically.
+        body = f"{name}_body"
+        b = spec.worldbody.add_body(name=body, pos=[x, y, 0.0], quat=_quat_yaw(yaw))
+        for ax, jn in (((1, 0, 0), "x"), ((0, 1, 0), "y")):
+            b.add_joint(name=f"{name}_slide_{jn}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=list(ax))
+        mat = _material(spec, f"mat_{name}", o.colour)
+        _terrain_geom(b, f"{name}_chassis", type=mujoco.mjtGeom.mjGEOM_CYLINDER, pos=[0, 0, h / 2 + 0.02],
+                      size=[l / 2, h / 2 - 0.02], material=mat, mass=3.0)
+        for side in (-1, 1):
+            _terrain_geom(b, f"{name}_wheel{side:+d}", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                          pos=[0, side * (l / 2 + 0.01), 0.035], size=[0.035, 0.01],
+                          quat=[math.cos(math.pi / 4), math.sin(math.pi / 4), 0, 0],
+                          material=_material(spec, "mat_tyre", (0.05, 0.05, 0.05)), mass=0.2)
+        size = (l, l + 0.04, h + 0.02)
+    else:  # pragma: no cover - the Literal type forbids it
+        raise ValueError(o.kind)
+    return ObstacleTruth(kind=o.kind, centre=np.array([x, y, size[2] / 2]), yaw=yaw, size=np.array(size), body=body)
+
+
+# --------------------------------------------------------------------------------------------
+# floor, lighting
+
+
+LIGHTING = {
+    # headlight (ambient, diffuse) and a list of (direction, diffuse, ambient) directional lights.
+    "bright_indoor": {"head": (0.35, 0.45), "lights": [((0.2, 0.3, -1.0), 0.55, 0.15)]},
+    "dark_indoor": {"head": (0.04, 0.08), "lights": [((0.0, 0.2, -1.0), 0.12, 0.03)]},
+    "outdoor_day": {"head": (0.3, 0.2), "lights": [((0.4, 0.6, -0.7), 0.95, 0.35)]},
+    "outdoor_evening": {"head": (0.15, 0.15), "lights": [((0.8, 0.2, -0.25), 0.45, 0.12)]},
+}
+
+
+def add_floor(spec: mujoco.MjSpec, rgb, size: float = 30.0) -> None:
+    mat = _material(spec, "mat_floor", rgb, specular=0.05)
+    _terrain_geom(spec.worldbody, "floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[size, size, 0.1], material=mat)
+
+
+def apply_lighting(spec: mujoco.MjSpec, preset: str) -> None:
+    p = LIGHTING[preset]
+    spec.visual.headlight.ambient = [p["head"][0]] * 3
+    spec.visual.headlight.diffuse = [p["head"][1]] * 3
+    spec.visual.headlight.specular = [0.05] * 3
+    for k, (d, diff, amb) in enumerate(p["lights"]):
+        d = np.asarray(d, dtype=np.float64)
+        spec.worldbody.add_light(name=f"light{k}", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, pos=[0, 0, 10],
+                                 dir=(d / np.linalg.norm(d)).tolist(), diffuse=[diff] * 3, ambient=[amb] * 3,
+                                 specular=[0.1] * 3, castshadow=False)

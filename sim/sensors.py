@@ -1,0 +1,278 @@
+"""RGB-D sensor model: clean renders in, noisy depth out, as separate seeded stages.
+
+The model is a structured-light camera (ASUS Xtion Pro / Kinect v1 class): a projector offset by
+a baseline ``b`` along the optical x axis, disparity ``d = f b / z`` measured in sub-pixel steps.
+Each stage is a pure function of (depth, context, rng); :class:`DepthNoise` composes them in the
+order they act physically. Sources and values: docs/sensor_noise.md.
+
+Stages:
+  1. ``range_gate``           no return outside [min_range, max_range]
+  2. ``projector_shadow``     no return where the projector cannot see the surface
+  3. ``edge_dropout``         no return at depth discontinuities (mixed pixels are rejected)
+  4. ``incidence_dropout``    no return at grazing incidence (> max_incidence)
+  5. ``dark_dropout``         dropout on dark surfaces (needs the RGB render)
+  6. ``sunlight_dropout``     IR from sunlight washes out the pattern (per environment condition)
+  7. ``lateral_noise``        sigma_L = 0.8 + 0.035 theta/(pi/2 - theta) px     (Nguyen 2012, eq. 3)
+  8. ``axial_noise``          sigma_z = 1.2 mm + 1.9 mm (z - 0.4)^2 + 0.1 mm theta^2/(sqrt(z)(pi/2-theta)^2)
+                              (Nguyen, Izadi, Lovell 2012, eq. 2), times the condition's factor; the
+                              Gaussian part is reduced so that with stage 9 the total SD is sigma_z
+  9. ``disparity_quantise``   z = f b / (round(f b / z * 8) / 8)   (1/8-pixel disparity steps)
+
+Speed: Gaussian and uniform draws for 640x480 cost more than the depth render itself, so the
+sensor draws once, at construction, a bank of 2^21 standard normals and uniforms from its own
+seed, and each frame reads a contiguous window at an offset drawn from the frame's ``rng``. Two
+frames share noise only if their offsets collide; the incidence angle is computed on a 4x
+downsampled grid (it only scales sigma). Both choices are written here because they trade
+statistical independence across frames for a 3-4x faster sensor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+import math
+
+import cv2
+import numpy as np
+
+from sim.frame import CameraIntrinsics
+
+NAN = np.float32(np.nan)
+
+
+@dataclass(frozen=True)
+class DepthNoiseParams:
+    """Parameters of the depth sensor model (SI units; angles in radians).
+
+    Attributes:
+        baseline_m: projector-camera baseline (Xtion Pro / Kinect v1: 75 mm).
+        subpixel: disparity quantisation step in pixels (1/8).
+        min_range_m, max_range_m: no return outside (nominal 0.8-3.5 m; returns thin out to ~6 m).
+        axial_a, axial_b, axial_z0, axial_theta: Nguyen 2012 axial model coefficients.
+        lateral_a_px, lateral_b_px: Nguyen 2012 lateral model coefficients (pixels).
+        max_incidence_rad: grazing angle beyond which no return (~80 deg).
+        edge_jump: relative depth jump between neighbours treated as a discontinuity.
+        dark_luma: RGB luminance (0..1) under which surfaces are "dark"; dark_dropout: probability.
+        noise_factor: multiplies axial and lateral sigma (environment condition).
+        sun_dropout: fraction of pixels lost to sunlight IR (spatially correlated blobs).
+        sun_range_m: range beyond which sunlight erases the pattern (inf indoors).
+    """
+
+    baseline_m: float = 0.075
+    subpixel: float = 1.0 / 8.0
+    min_range_m: float = 0.8
+    max_range_m: float = 6.0
+    axial_a: float = 0.0012
+    axial_b: float = 0.0019
+    axial_z0: float = 0.4
+    axial_theta: float = 0.0001
+    lateral_a_px: float = 0.8
+    lateral_b_px: float = 0.035
+    max_incidence_rad: float = math.radians(80.0)
+    edge_jump: float = 0.06
+    dark_luma: float = 0.06
+    dark_dropout: float = 0.5
+    noise_factor: float = 1.0
+    sun_dropout: float = 0.0
+    sun_range_m: float = math.inf
+
+
+#: Named environment conditions (docs/sensor_noise.md gives the reasoning and sources).
+CONDITIONS: dict[str, dict] = {
+    "indoor": {},
+    "outdoor_evening": {"noise_factor": 1.3, "sun_dropout": 0.03, "sun_range_m": 5.0},
+    "outdoor_noon": {"noise_factor": 2.0, "sun_dropout": 0.15, "sun_range_m": 3.0},
+    "snow_noon": {"noise_factor": 3.0, "sun_dropout": 0.35, "sun_range_m": 2.2},
+}
+
+
+def params_for_condition(condition: str, base: DepthNoiseParams | None = None) -> DepthNoiseParams:
+    base = base or DepthNoiseParams()
+    return replace(base, **CONDITIONS[condition])
+
+
+def axial_sigma(z: np.ndarray, theta: np.ndarray | float, p: DepthNoiseParams) -> np.ndarray:
+    """Nguyen et al. 2012 axial noise SD (metres) at depth ``z`` and incidence ``theta``."""
+    theta = np.minimum(theta, 1.5)
+    return (p.axial_a + p.axial_b * (z - p.axial_z0) ** 2
+            + p.axial_theta / np.sqrt(z) * theta**2 / (np.pi / 2 - theta) ** 2)
+
+
+def incidence_angle_small(depth0: np.ndarray, intr: CameraIntrinsics, step: int = 4) -> np.ndarray:
+    """Angle (radians) between pixel rays and the surface normal on a grid subsampled by ``step``.
+
+    ``depth0`` holds 0 (or NaN) where there is no surface; such cells give NaN. With P = z r and
+    r = ((u-cx)/f, (v-cy)/f, 1), the unnormalised normal is n = (-z_u, -z_v, x z_u + y z_v + z/f)
+    and n.r = z/f, so cos(theta) = (z/f) / (|n| |r|), z_u and z_v being depth derivatives per pixel.
+    """
+    H, W = depth0.shape
+    small = np.asarray(depth0[step // 2::step, step // 2::step], dtype=np.float32)
+    zu = np.empty_like(small)
+    zv = np.empty_like(small)
+    zu[:, 1:-1] = (small[:, 2:] - small[:, :-2]) / (2 * step)
+    zu[:, 0], zu[:, -1] = zu[:, 1], zu[:, -2]
+    zv[1:-1] = (small[2:] - small[:-2]) / (2 * step)
+    zv[0], zv[-1] = zv[1], zv[-2]
+    xs = ((np.arange(step // 2, W, step, dtype=np.float32) - intr.cx) / intr.fx)[None, :]
+    ys = ((np.arange(step // 2, H, step, dtype=np.float32) - intr.cy) / intr.fy)[:, None]
+    nz = xs * zu + ys * zv + small / intr.fx
+    nn = np.sqrt(zu * zu + zv * zv + nz * nz) * np.sqrt(xs * xs + ys * ys + 1.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos = (small / intr.fx) / nn
+        cos[~(small > 0)] = np.nan
+    return np.arccos(np.clip(cos, 0.0, 1.0)).astype(np.float32)
+
+
+def incidence_angle(depth: np.ndarray, intr: CameraIntrinsics, step: int = 4) -> np.ndarray:
+    """Full-resolution incidence angle (nearest-neighbour upsampling of the subsampled grid)."""
+    th = incidence_angle_small(depth, intr, step)
+    return cv2.resize(th, (depth.shape[1], depth.shape[0]), interpolation=cv2.INTER_NEAREST)
+
+class DepthNoise:
+    """The composed depth sensor model. Call it on a clean depth image with a per-frame rng."""
+
+    BANK = 1 << 21
+
+    def __init__(self, intr: CameraIntrinsics, params: DepthNoiseParams, seed: int | np.random.SeedSequence):
+        self.intr, self.p = intr, params
+        bank_rng = np.random.default_rng(seed)
+        n = self.BANK
+        self._normal = bank_rng.standard_normal(n + 4 * intr.width * intr.height, dtype=np.float32)
+        self._uniform = bank_rng.random(n + intr.width * intr.height, dtype=np.float32)
+        H, W = intr.height, intr.width
+        self._grid_u = np.tile(np.arange(W, dtype=np.float32), (H, 1))
+        self._grid_v = np.tile(np.arange(H, dtype=np.float32)[:, None], (1, W))
+        self._fb = float(intr.fx * params.baseline_m)
+
+    def _normals(self, rng: np.random.Generator, k: int = 1) -> np.ndarray:
+        H, W = self.intr.height, self.intr.width
+        o = int(rng.integers(0, self.BANK))
+        return self._normal[o:o + k * H * W].reshape((k, H, W) if k > 1 else (H, W))
+
+    def _uniforms(self, rng: np.random.Generator) -> np.ndarray:
+        H, W = self.intr.height, self.intr.width
+        o = int(rng.integers(0, self.BANK))
+        return self._uniform[o:o + H * W].reshape(H, W)
+
+    # -- stages ------------------------------------------------------------------------------
+    def projector_shadow(self, z0: np.ndarray) -> np.ndarray:
+        """Mask of pixels the projector (at +baseline along optical x) cannot light.
+
+        ``z0`` is depth with 0 where there is no surface. A pixel u maps to projector column
+        u_p = u - f b / z. A surface point is occluded from the projector iff some pixel to its
+        right maps to a smaller projector column (a nearer surface on the same projector ray).
+        The occluder lies at most f b / min_range pixels to the right, so a running minimum over
+        that window (OpenCV erosion with a one-sided kernel) replaces a full suffix scan. It runs
+        on a 2x subsampled grid (shadow borders to 2 px, below the lateral noise's reach) and is
+        upsampled: 4x less work for the costliest stage.
+        """
+        H, W = z0.shape
+        zs = z0[::2, ::2]
+        invz = cv2.divide(self._fb / 2.0, zs)  # 0 where zs == 0 (no surface: as if infinitely far)
+        up = self._grid_u[: zs.shape[0], : zs.shape[1]] - invz
+        reach = int(math.ceil(self._fb / 2.0 / self.p.min_range_m)) + 1
+        win = cv2.erode(up, np.ones((1, reach), np.uint8), anchor=(0, 0), borderType=cv2.BORDER_REPLICATE)
+        shadow = np.zeros(zs.shape, dtype=np.uint8)
+        shadow[:, :-1] = win[:, 1:] < up[:, :-1] - 0.5
+        return cv2.resize(shadow, (W, H), interpolation=cv2.INTER_NEAREST).view(bool)
+
+    def edge_mask(self, z0: np.ndarray) -> np.ndarray:
+        """Pixels whose 3x3 neighbourhood spans a depth range above ``edge_jump`` times their depth."""
+        grad = cv2.morphologyEx(z0, cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8))
+        return grad > z0 * np.float32(self.p.edge_jump)
+
+    def sunlight_mask(self, z0: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        p = self.p
+        H, W = z0.shape
+        m = np.zeros(z0.shape, dtype=bool)
+        if p.sun_dropout > 0:
+            coarse = rng.random((max(2, H // 16), max(2, W // 16))).astype(np.float32)
+            field = cv2.resize(coarse, (W, H), interpolation=cv2.INTER_LINEAR)
+            m |= field < p.sun_dropout
+        if math.isfinite(p.sun_range_m):
+            # Beyond sun_range the pattern's contrast drops under the ambient IR: returns thin out
+            # linearly to none 1 m further.
+            frac = np.clip(z0 - np.float32(p.sun_range_m), 0.0, 1.0)
+            m |= self._uniforms(rng) < frac
+        return m
+
+    def __call__(self, depth: np.ndarray, rng: np.random.Generator, rgb: np.ndarray | None = None) -> np.ndarray:
+        """Noisy depth (H, W) float32, NaN where the sensor returns nothing.
+
+        Args:
+            depth: clean z-depth (metres, NaN where nothing was hit), shape of the intrinsics.
+            rng: the frame's generator (all per-frame randomness comes from it).
+            rgb: optional registered RGB render, for the dark-surface dropout.
+        """
+        p = self.p
+        H, W = depth.shape
+        z0 = np.fmax(np.asarray(depth, dtype=np.float32), np.float32(0.0))  # NaN -> 0 (no surface)
+        invalid = (z0 < p.min_range_m) | (z0 > p.max_range_m)
+        invalid |= self.projector_shadow(z0)
+        invalid |= self.edge_mask(z0)
+        # Incidence angle and both sigmas on a 4x coarser grid (they vary smoothly), upsampled.
+        k = 4
+        zs = z0[k // 2::k, k // 2::k]
+        theta_s = incidence_angle_small(z0, self.intr, k)
+        grazing_s = ~(theta_s < p.max_incidence_rad)
+        th = np.nan_to_num(np.minimum(theta_s, np.float32(1.5)))
+        ratio = th / (np.float32(np.pi / 2) - th)
+        lat_s = ((p.lateral_a_px + p.lateral_b_px * ratio) * p.noise_factor).astype(np.float32)
+        zc = np.maximum(zs, np.float32(p.axial_z0))
+        # Nguyen's sigma is the measured total, quantisation included: the Gaussian stage supplies
+        # what the 1/8-px disparity step (uniform, SD = dz/sqrt(12), dz = z^2 step / (f b)) does not.
+        sig_total = axial_sigma(zc, th, p) * p.noise_factor
+        q = zc * zc * (p.subpixel / self._fb)
+        sig_s = np.sqrt(np.maximum(sig_total**2 - q * q / 12.0, 0.0)).astype(np.float32)
+        up = lambda a: cv2.resize(a, (W, H), interpolation=cv2.INTER_NEAREST)  # noqa: E731
+        invalid |= up(grazing_s.view(np.uint8)).view(bool)
+        if rgb is not None and p.dark_dropout > 0:
+            luma = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+            invalid |= (luma < p.dark_luma * 255) & (self._uniforms(rng) < p.dark_dropout)
+        if p.sun_dropout > 0 or math.isfinite(p.sun_range_m):
+            invalid |= self.sunlight_mask(z0, rng)
+        z0 *= ~invalid  # invalid -> 0, carried through the lateral resampling
+        # Lateral noise: resample the depth at pixel offsets ~ N(0, sigma_L px).
+        n = self._normals(rng, 3)
+        sig_l = up(lat_s)
+        mu = cv2.add(self._grid_u, cv2.multiply(n[0], sig_l))
+        mv = cv2.add(self._grid_v, cv2.multiply(n[1], sig_l))
+        z = cv2.remap(z0, mu, mv, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
+        # Axial noise (Nguyen 2012, eq. 2), scaled by the condition's factor.
+        z = cv2.add(z, cv2.multiply(n[2], up(sig_s)))
+        missing = z <= 0.05
+        # Disparity quantisation to 1/8 pixel (cv2.divide gives 0 where dividing by 0).
+        step = p.subpixel
+        disp = np.rint(cv2.divide(self._fb / step, z))
+        missing |= disp <= 0
+        z = cv2.divide(self._fb / step, disp)
+        # NaN where missing, without a (slow, branchy) masked store: OR the NaN bit pattern in.
+        bits = z.view(np.uint32)
+        bits |= missing.astype(np.uint32) * np.uint32(0x7FC00000)
+        return z
+
+def capture(scene, renderer, rng: np.random.Generator, noise: DepthNoise | None = None, *, frame_index: int = 0,
+            with_rgb: bool = True, with_segmentation: bool = False, camera: str | None = None):
+    """Render the scene's RGB-D camera at the chair's current pose and return a :class:`Frame`.
+
+    Args:
+        scene: a :class:`sim.scene.Scene` whose data is already forwarded.
+        renderer: a :class:`sim.render.Renderer` of the scene's model at the sensor resolution.
+        rng: the frame's generator (noise draws).
+        noise: the depth noise model, or None for exact depth.
+        frame_index: index stored in the frame.
+        with_rgb: also render the registered RGB image.
+        with_segmentation: also render per-pixel geom ids (ground-truth labels).
+        camera: camera name (default: the chair's RGB-D camera).
+    """
+    from sim.frame import Frame
+    from sim.scene import CAMERA
+
+    cam = camera or CAMERA
+    depth = renderer.depth(scene.data, cam)
+    rgb = renderer.rgb(scene.data, cam) if with_rgb else None
+    seg = renderer.segmentation(scene.data, cam) if with_segmentation else None
+    if noise is not None:
+        depth = noise(depth, rng, rgb=rgb)
+    return Frame(depth=depth, intrinsics=scene.intrinsics, T_world_cam=scene.T_world_cam(cam),
+                 timestamp=float(scene.data.time), rgb=rgb, segmentation=seg, frame_index=frame_index,
+                 source=scene.scenario.id)
