@@ -179,6 +179,8 @@ class Scenario(_Model):
     seed: int = Field(0, ge=0)
     table_row: int | None = Field(None, description="row of the first paper's Table I (1-21), if any")
     expect_ramp: bool = Field(True, description="False for negatives: any ramp reported is a false positive")
+    paper: tuple[int, float, int, float] | None = Field(
+        None, description="published Table I values for this row: TP#, TP%, FP#, FP%")
 
     @model_validator(mode="after")
     def _negatives(self):
@@ -189,6 +191,7 @@ class Scenario(_Model):
 
 class Catalogue(_Model):
     scenarios: tuple[Scenario, ...]
+    geometries: dict = Field(default_factory=dict, description="YAML anchors reused by the scenarios")
 
     @model_validator(mode="after")
     def _unique(self):
@@ -213,6 +216,17 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
         return Scenario.model_validate(data)
     except ValidationError as exc:
         raise WheelsimError(_format_validation(exc, source)) from None
+
+
+CATALOGUE_DIR = Path(__file__).resolve().parent / "catalogue"
+
+
+def catalogue_path(name: str) -> Path:
+    """Path of a built-in catalogue (``table1``, ``negatives``) or of a YAML file given by path."""
+    p = Path(name)
+    if p.suffix in (".yaml", ".yml"):
+        return p
+    return CATALOGUE_DIR / f"{name}.yaml"
 
 
 def load_catalogue(path: str | Path) -> tuple[Scenario, ...]:

@@ -220,6 +220,15 @@ def add_ramp(spec: mujoco.MjSpec, name: str, r: RampSpec, origin, rng: np.random
         ztop = b + h
         add_box(spec, spec.worldbody, f"{name}_top_landing", [c[0], c[1], ztop / 2],
                 [land_len / 2, land_w / 2, ztop / 2], yaw=yaw, rgb=np.clip(np.array(r.colour) * 0.9, 0, 1))
+    if landing_extent[1] > 0 and land_len > 0:
+        # Shoulders beside the ramp's upper part at landing height (a ramp let into a platform),
+        # so a chair looking across the top of a descending ramp stands on level ground.
+        sl = min(1.5, L)
+        sw = landing_extent[1] / 2
+        for side in (-1, 1):
+            c = origin + Rz @ np.array([L - sl / 2, side * (w / 2 + sw / 2), 0.0])
+            add_box(spec, spec.worldbody, f"{name}_shoulder_{side:+d}", [c[0], c[1], (b + h) / 2],
+                    [sl / 2, sw / 2, (b + h) / 2], yaw=yaw, rgb=np.clip(np.array(r.colour) * 0.9, 0, 1))
     if b > 0:
         c = origin + Rz @ np.array([-1.0, 0.0, 0.0])
         add_box(spec, spec.worldbody, f"{name}_bottom_landing", [c[0], c[1], b / 2], [1.0, land_w / 2, b / 2],
