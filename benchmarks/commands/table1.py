@@ -1,0 +1,88 @@
+"""``wheelsim table1``: the Table I sweep (plus negatives) and its report. Quick by default."""
+
+from __future__ import annotations
+
+from pathlib import Path
+import time
+
+from sim.errors import WheelsimError
+
+QUICK_SCALE = 0.2  # 3 of 15 and 6 of 30 frames per row
+
+
+def add_sweep_arguments(p) -> None:
+    p.add_argument("--out", default="runs/table1", help="run directory (append-only, resumable; default runs/table1)")
+    p.add_argument("--full", action="store_true", help="the paper's frame counts (15 or 30 per row)")
+    p.add_argument("--frames-scale", type=float, default=None, help="multiply the paper's frame counts by K")
+    p.add_argument("--seed", type=int, default=0, help="run seed")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument("--detector", choices=["default", "paper"], default="default", help="detector preset")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a detector parameter (SI units), e.g. --set dist_thr_m=0.001")
+    p.add_argument("--catalogue", action="append", default=None,
+                   help="catalogue(s) to run (default: table1 and negatives)")
+    p.add_argument("--no-progress", action="store_true")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("table1", help="reproduce the first paper's Table I by simulation and write the report")
+    add_sweep_arguments(p)
+    p.set_defaults(func=run)
+
+
+def parse_overrides(items: list[str]) -> tuple[tuple[str, object], ...]:
+    from perception.ramp import RampParams
+
+    names = {f: type(v) for f, v in RampParams.default().to_dict().items()}
+    out = []
+    for it in items:
+        if "=" not in it:
+            raise WheelsimError(f"--set {it!r}: expected NAME=VALUE")
+        k, v = it.split("=", 1)
+        if k not in names:
+            raise WheelsimError(f"--set {k}: unknown detector parameter; expected one of {', '.join(sorted(names))}")
+        typ = names[k]
+        try:
+            val = (v.lower() in ("1", "true", "yes")) if typ is bool else typ(v)
+        except ValueError:
+            raise WheelsimError(f"--set {k}: expected a {typ.__name__}, got {v!r}") from None
+        out.append((k, val))
+    return tuple(out)
+
+
+def config_from_args(args):
+    import os
+
+    from benchmarks.sweep import SweepConfig
+    from scenarios.model import catalogue_path, load_catalogue
+
+    scale = args.frames_scale if args.frames_scale is not None else (1.0 if args.full else QUICK_SCALE)
+    if scale <= 0:
+        raise WheelsimError(f"--frames-scale: expected a positive number, got {scale}")
+    cats = args.catalogue or ["table1", "negatives"]
+    scenarios = tuple(s for c in cats for s in load_catalogue(catalogue_path(c)))
+    workers = args.workers or os.cpu_count() or 1
+    return SweepConfig(scenarios=scenarios, run_seed=args.seed, frames_scale=scale, detector=args.detector,
+                       overrides=parse_overrides(args.set), workers=workers)
+
+
+def run(args) -> int:
+    from benchmarks.report import write_report
+    from benchmarks.sweep import run_sweep
+
+    cfg = config_from_args(args)
+    out = Path(args.out)
+    t0 = time.perf_counter()
+    df = run_sweep(cfg, out, progress=not args.no_progress)
+    wall = time.perf_counter() - t0
+    timing = {"wall_s": wall, "frames": int(len(df)), "workers": cfg.workers,
+              "render_s": float(df["t_render_s"].sum()), "noise_s": float(df["t_noise_s"].sum()),
+              "detect_s": float(df["t_detect_s"].sum()), "score_s": float(df["t_score_s"].sum())}
+    files = write_report(out, cfg, df, timing)
+    md = files["markdown"].read_text()
+    print(md.split("## Trends")[0].rstrip())
+    print(f"\nreport: {files['markdown']}  records: {files['records_parquet']}  manifest: {files['manifest']}")
+    errors = int((df["outcome"] == "error").sum())
+    if errors:
+        print(f"warning: {errors} frame(s) raised; see the 'error' column of {files['records_csv']}")
+    return 0
