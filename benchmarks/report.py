@@ -42,8 +42,16 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return (max(0.0, c - h), min(1.0, c + h))
 
 
+NUMERIC = ("slope_err_deg", "corner_err_max_m", "width_err_m", "heading_err_deg", "verdict_ok", "det_traversable",
+           "range_m", "valid_depth_frac")
+
+
 def per_scenario(df: pd.DataFrame) -> pd.DataFrame:
     """Frame counts per scenario: frames, TP frames, FP frames, misses, errors, error medians."""
+    df = df.copy()
+    for c in NUMERIC:  # error rows carry none of these
+        if c not in df:
+            df[c] = float("nan")
     g = df.groupby("scenario_id", sort=False)
     out = pd.DataFrame({
         "frames": g.size(),
@@ -271,8 +279,8 @@ def write_report(out: Path, cfg, df: pd.DataFrame, timing: dict) -> dict[str, Pa
     r = cfg.rules
     cfg_text = (f"Run seed {cfg.run_seed}, frames x{cfg.frames_scale:g} of the paper's counts, detector preset "
                 f"`{cfg.detector}`{' with ' + str(dict(cfg.overrides)) if cfg.overrides else ''}. Match rules: corners within "
-                f"{r.corner_tol_m:.2f} m of the visible ramp rectangle, slope within {math.degrees(r.slope_tol_rad):.1f}°, "
-                f"width within {r.width_tol_m:.2f} m, heading within {math.degrees(r.heading_tol_rad):.0f}°, ramp observable "
+                f"{r.corner_tol_m:.2f} m (the corners in view), slope within {math.degrees(r.slope_tol_rad):.1f}°, "
+                f"width within {r.width_tol_m:.2f} m (when fully in view), heading within {math.degrees(r.heading_tol_rad):.0f}°, ramp observable "
                 f"when ≥ {100 * r.min_visible_fraction:.0f}% of it is in view (docs/scoring.md).")
     write_markdown(files["markdown"], t, neg, cfg_text, timing)
     for p in plots(out, t):

@@ -2,15 +2,16 @@
 
 Rules (docs/scoring.md; the :class:`ScoringRules` values are recorded with every result):
 
-* The truth for a frame is each ramp's **visible rectangle** (:func:`sim.truth.visible_ramp`): the
-  ramp clipped, in its own axes, to what the camera sees within the detector's range. When the
-  whole ramp is in view it is the ramp itself.
-* A ramp is **observable** when at least ``min_visible_fraction`` of its area is visible.
-* A detection **matches** a truth ramp when all four corners are within ``corner_tol_m`` of the
-  visible rectangle's corners (same order: far-left, far-right, near-right, near-left), the slope
-  is within ``slope_tol_rad``, the width within ``width_tol_m`` of the visible width, and the
-  direction of travel within ``heading_tol_rad`` of the truth's. Each truth ramp takes at most
-  one detection (greedy, smallest worst-corner error first).
+* Visibility (:func:`sim.truth.visible_ramp`): a ramp is **observable** when at least
+  ``min_visible_fraction`` of its area is in view (in the image, within the detector's range,
+  not occluded); each corner is visible or not.
+* A detection **matches** a truth ramp when every *visible* true corner is within ``corner_tol_m``
+  of the detected corner of the same name (far-left, far-right, near-right, near-left), the width
+  is within ``width_tol_m`` (checked when a left and a right corner of the same edge are visible,
+  i.e. the ramp's full width is in view), the slope within ``slope_tol_rad``, the direction of
+  travel within ``heading_tol_rad``, and the detection's centre lies on the true ramp (within
+  ``corner_tol_m`` of its rectangle). Corners out of view cannot be judged and are not; each truth
+  ramp takes at most one detection (greedy, smallest worst-corner error first).
 * A **true positive** is a matched detection. A **false positive** is a detection that matches no
   truth ramp; in a negative scene (``expect_ramp`` false) every detection is one. A **miss** is an
   observable truth ramp with no match. A matched ramp's traversability verdict is compared with
@@ -34,7 +35,7 @@ from sim.truth import VisibleRamp
 class ScoringRules:
     """Tolerances of a match (SI units) and the profile used to check verdicts."""
 
-    corner_tol_m: float = 0.25
+    corner_tol_m: float = 0.20
     slope_tol_rad: float = math.radians(2.0)
     width_tol_m: float = 0.20
     heading_tol_rad: float = math.radians(10.0)
@@ -53,10 +54,14 @@ class MatchErrors:
     slope_rad: float
     width_m: float
     heading_rad: float
+    offset_m: float
+    corners_judged: int
 
     def within(self, r: ScoringRules) -> bool:
-        return (self.corner_max_m <= r.corner_tol_m and self.slope_rad <= r.slope_tol_rad
-                and self.width_m <= r.width_tol_m and self.heading_rad <= r.heading_tol_rad)
+        corners_ok = self.corners_judged == 0 or self.corner_max_m <= r.corner_tol_m
+        width_ok = math.isnan(self.width_m) or self.width_m <= r.width_tol_m
+        return (corners_ok and width_ok and self.slope_rad <= r.slope_tol_rad
+                and self.heading_rad <= r.heading_tol_rad and self.offset_m <= r.corner_tol_m)
 
 
 def _horizontal_angle(a: np.ndarray, b: np.ndarray, up: np.ndarray) -> float:
@@ -68,14 +73,37 @@ def _horizontal_angle(a: np.ndarray, b: np.ndarray, up: np.ndarray) -> float:
     return float(math.acos(np.clip(a @ b / (na * nb), -1.0, 1.0)))
 
 
+def _offset_from_rectangle(p: np.ndarray, truth) -> float:
+    """Distance (in the ramp plane) from point ``p`` to the truth ramp's rectangle (0 inside)."""
+    far_l, far_r, near_r, near_l = truth.corners
+    a = far_l - near_l  # along the slope
+    b = near_r - near_l  # across, left -> right
+    q = p - near_l
+    s = np.clip(q @ a / (a @ a), 0.0, 1.0)
+    t = np.clip(q @ b / (b @ b), 0.0, 1.0)
+    closest = near_l + s * a + t * b
+    return float(np.linalg.norm(p - closest))
+
+
 def match_errors(det, truth, visible: VisibleRamp, up_cam: np.ndarray) -> MatchErrors:
-    """Errors of detection ``det`` (a :class:`perception.ramp.RampDetection`) against a truth ramp."""
-    err = np.linalg.norm(np.asarray(det.corners_cam) - visible.corners, axis=1)
+    """Errors of detection ``det`` (a :class:`perception.ramp.RampDetection`) against a truth ramp.
+
+    ``corner_max_m``/``corner_mean_m`` cover the visible corners (all four when none is visible,
+    for the record; the match then relies on the other criteria). ``width_m`` is NaN when the full
+    width is not in view. ``offset_m``: how far the detection's centre lies off the true ramp.
+    """
+    corners = np.asarray(det.corners_cam)
+    err = np.linalg.norm(corners - truth.corners, axis=1)
+    cv = np.asarray(visible.corner_visible, dtype=bool)
+    e = err[cv] if cv.any() else err
+    full_width = bool((cv[0] and cv[1]) or (cv[2] and cv[3]))
     return MatchErrors(
-        corner_max_m=float(err.max()), corner_mean_m=float(err.mean()),
+        corner_max_m=float(e.max()), corner_mean_m=float(e.mean()),
         slope_rad=abs(float(det.slope_rad) - truth.slope),
-        width_m=abs(float(det.width_m) - visible.width),
+        width_m=abs(float(det.width_m) - truth.width) if full_width else float("nan"),
         heading_rad=_horizontal_angle(np.asarray(det.travel_dir_cam), truth.run_dir, up_cam),
+        offset_m=_offset_from_rectangle(corners.mean(axis=0), truth),
+        corners_judged=int(cv.sum()),
     )
 
 
@@ -91,6 +119,7 @@ class FrameScore:
     n_truth: int
     observable: bool
     visible_fraction: float
+    corners_judged: int
     corner_err_max_m: float
     corner_err_mean_m: float
     slope_err_deg: float
@@ -150,15 +179,17 @@ def score_frame(detections, truths_cam, visibles, up_cam: np.ndarray, expect_ram
         d, t = dets[di], truths_cam[0]
         det_trav, truth_trav = float(bool(d.traversable)), float(bool(t.traversable.get(rules.profile)))
         errs = (e.corner_max_m, e.corner_mean_m, math.degrees(e.slope_rad), e.width_m, math.degrees(e.heading_rad))
+        judged = e.corners_judged
         verdict_ok = float(det_trav == truth_trav)
         asc = float(bool(d.ascending))
     else:
         det_trav = verdict_ok = asc = nan
         truth_trav = float(bool(truths_cam[0].traversable.get(rules.profile))) if truths_cam else nan
         errs = (nan,) * 5
+        judged = int(np.sum(visibles[0].corner_visible)) if visibles else 0
     return FrameScore(
         outcome=outcome, tp=tp, fp=fp, miss=miss, n_detections=len(dets), n_truth=len(truths_cam) if expect_ramp else 0,
-        observable=bool(observable and observable[0]), visible_fraction=float(visibles[0].fraction) if visibles else 0.0,
+        observable=bool(observable and observable[0]), visible_fraction=float(visibles[0].fraction) if visibles else 0.0, corners_judged=judged,
         corner_err_max_m=errs[0], corner_err_mean_m=errs[1], slope_err_deg=errs[2], width_err_m=errs[3],
         heading_err_deg=errs[4], det_traversable=det_trav, truth_traversable=truth_trav, verdict_ok=verdict_ok,
         det_ascending=asc,

@@ -83,66 +83,45 @@ def frame_truth(scene, T_world_cam: np.ndarray) -> FrameTruth:
 
 @dataclass(frozen=True)
 class VisibleRamp:
-    """The part of a ramp that the camera can see, as a rectangle in the ramp's own axes.
+    """What the camera sees of a ramp.
 
-    The ramp surface is sampled on a grid; samples inside the image, within ``max_range`` and not
-    occluded (the clean depth render agrees with the sample's depth) are visible. The visible
-    rectangle spans the visible samples' extent along the run (s) and across it (t), so when the
-    whole ramp is in view its corners are the ramp's corners.
+    The ramp surface is sampled on a grid; a sample (or corner) is visible when it projects into
+    the image, lies within ``max_range`` of the camera and is not occluded (the clean depth
+    render agrees with its depth).
 
     Attributes:
-        corners: (4, 3) camera frame, [far_left, far_right, near_right, near_left].
-        width: visible extent across the run (m); length: along the slope (m).
         fraction: visible share of the ramp's area (0..1).
-        corner_visible: (4,) whether each true corner itself is visible.
+        corner_visible: (4,) whether each corner (far-left, far-right, near-right, near-left) is.
     """
 
-    corners: np.ndarray
-    width: float
-    length: float
     fraction: float
     corner_visible: np.ndarray
 
 
 def visible_ramp(rt: RampTruth, intr, clean_depth: np.ndarray, max_range: float = 5.0,
-                 n_s: int = 60, n_t: int = 30, occlusion_tol: float = 0.03) -> VisibleRamp:
-    """Visible part of ramp ``rt`` (camera frame) given the frame's clean depth render."""
+                 n_s: int = 40, n_t: int = 20, occlusion_tol: float = 0.03) -> VisibleRamp:
+    """Visibility of ramp ``rt`` (camera frame) given the frame's clean depth render."""
     far_l, far_r, near_r, near_l = rt.corners
-    s = (np.arange(n_s) + 0.5) / n_s
-    t = (np.arange(n_t) + 0.5) / n_t
-    S, Tt = np.meshgrid(s, t, indexing="ij")
-    # bilinear in the (planar) ramp rectangle: s from near to far, t from left to right
-    near = near_l[None, None] * (1 - Tt[..., None]) + near_r[None, None] * Tt[..., None]
-    far = far_l[None, None] * (1 - Tt[..., None]) + far_r[None, None] * Tt[..., None]
+    S, Tt = np.meshgrid((np.arange(n_s) + 0.5) / n_s, (np.arange(n_t) + 0.5) / n_t, indexing="ij")
+    near = near_l * (1 - Tt[..., None]) + near_r * Tt[..., None]
+    far = far_l * (1 - Tt[..., None]) + far_r * Tt[..., None]
     P = near * (1 - S[..., None]) + far * S[..., None]
-    vis = _visible(P.reshape(-1, 3), intr, clean_depth, max_range, occlusion_tol).reshape(n_s, n_t)
-    cvis = _visible(rt.corners, intr, clean_depth, max_range, occlusion_tol, margin=0.5)
-    if not vis.any():
-        return VisibleRamp(corners=rt.corners.copy(), width=0.0, length=0.0, fraction=0.0, corner_visible=cvis)
-    si, ti = np.nonzero(vis)
-    s0, s1 = (si.min()) / n_s, (si.max() + 1) / n_s
-    t0, t1 = (ti.min()) / n_t, (ti.max() + 1) / n_t
-    snap = lambda a: 0.0 if a < 1.5 / n_s else (1.0 if a > 1 - 1.5 / n_s else a)  # noqa: E731
-    s0, s1 = snap(s0), snap(s1)
-    t0, t1 = (0.0 if t0 < 1.5 / n_t else t0), (1.0 if t1 > 1 - 1.5 / n_t else t1)
-
-    def at(ss, tt):
-        return (near_l * (1 - tt) + near_r * tt) * (1 - ss) + (far_l * (1 - tt) + far_r * tt) * ss
-
-    corners = np.stack([at(s1, t0), at(s1, t1), at(s0, t1), at(s0, t0)])
-    return VisibleRamp(corners=corners, width=float(np.linalg.norm(corners[1] - corners[0])),
-                       length=float(np.linalg.norm(corners[0] - corners[3])), fraction=float(vis.mean()),
-                       corner_visible=cvis)
+    vis = _visible(P.reshape(-1, 3), intr, clean_depth, max_range, occlusion_tol)
+    # Corners: pulled 2 cm inside the ramp so the depth test samples the ramp, not its edge.
+    centre = rt.corners.mean(axis=0)
+    inner = rt.corners + 0.02 * (centre - rt.corners) / np.linalg.norm(centre - rt.corners, axis=1, keepdims=True)
+    cvis = _visible(inner, intr, clean_depth, max_range, occlusion_tol)
+    return VisibleRamp(fraction=float(vis.mean()), corner_visible=cvis)
 
 
-def _visible(P: np.ndarray, intr, depth: np.ndarray, max_range: float, tol: float, margin: float = 0.0) -> np.ndarray:
+def _visible(P: np.ndarray, intr, depth: np.ndarray, max_range: float, tol: float) -> np.ndarray:
     z = P[:, 2]
     ok = (z > 0.05) & (np.linalg.norm(P, axis=1) <= max_range)
     uv = np.full((len(P), 2), -1.0)
     uv[ok] = intr.project(P[ok])
-    u, v = np.rint(uv[:, 0]).astype(int), np.rint(uv[:, 1]).astype(int)
-    ok &= (uv[:, 0] >= -margin) & (uv[:, 0] <= intr.width - 1 + margin) & (uv[:, 1] >= -margin) & (uv[:, 1] <= intr.height - 1 + margin)
-    u, v = np.clip(u, 0, intr.width - 1), np.clip(v, 0, intr.height - 1)
+    ok &= (uv[:, 0] >= 0) & (uv[:, 0] <= intr.width - 1) & (uv[:, 1] >= 0) & (uv[:, 1] <= intr.height - 1)
+    u = np.clip(np.rint(uv[:, 0]).astype(int), 0, intr.width - 1)
+    v = np.clip(np.rint(uv[:, 1]).astype(int), 0, intr.height - 1)
     d = depth[v, u]
     ok &= np.isfinite(d) & (np.abs(d - z) < tol + 0.01 * z)
     return ok

@@ -75,9 +75,9 @@ def run(args) -> int:
     t0 = time.perf_counter()
     df = run_sweep(cfg, out, progress=not args.no_progress)
     wall = time.perf_counter() - t0
-    timing = {"wall_s": wall, "frames": int(len(df)), "workers": cfg.workers,
-              "render_s": float(df["t_render_s"].sum()), "noise_s": float(df["t_noise_s"].sum()),
-              "detect_s": float(df["t_detect_s"].sum()), "score_s": float(df["t_score_s"].sum())}
+    col = lambda c: float(df[c].sum()) if c in df else 0.0  # noqa: E731 (all-error runs lack timings)
+    timing = {"wall_s": wall, "frames": int(len(df)), "workers": cfg.workers, "render_s": col("t_render_s"),
+              "noise_s": col("t_noise_s"), "detect_s": col("t_detect_s"), "score_s": col("t_score_s")}
     files = write_report(out, cfg, df, timing)
     md = files["markdown"].read_text()
     print(md.split("## Trends")[0].rstrip())

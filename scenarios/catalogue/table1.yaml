@@ -12,7 +12,7 @@
 # prints 15 TP of 30 frames as 100.0%: kept as published and flagged in the report.
 
 geometries:
-  indoor_a: &indoor_a {kind: ramp, slope_deg: 4.76, run_m: 3.6, width_m: 1.2, top_landing_m: 1.5, sides: walls, side_height_m: 0.9, colour: [0.66, 0.64, 0.60]}
+  indoor_a: &indoor_a {kind: ramp, slope_deg: 4.76, run_m: 3.0, width_m: 1.2, top_landing_m: 1.5, sides: walls, side_height_m: 0.9, colour: [0.66, 0.64, 0.60]}
   indoor_b: &indoor_b {kind: ramp, slope_deg: 4.1, run_m: 3.0, width_m: 1.5, top_landing_m: 1.5, sides: open, colour: [0.55, 0.58, 0.62]}
   indoor_c: &indoor_c {kind: ramp, slope_deg: 5.7, run_m: 2.4, width_m: 1.0, top_landing_m: 1.2, sides: curbs, colour: [0.70, 0.68, 0.62]}
   outdoor_a: &outdoor_a {kind: ramp, slope_deg: 4.76, run_m: 4.8, width_m: 1.8, top_landing_m: 1.5, sides: open, roughness_m: 0.003, colour: [0.62, 0.61, 0.58]}
