@@ -53,6 +53,10 @@ class SweepConfig:
     rules: ScoringRules = field(default_factory=ScoringRules)
     workers: int = 1
     noise: bool = True
+    #: Rerun recording (benchmarks/viz_rerun.py): a directory for one .rrd per scenario, and
+    #: whether to log only the frames that were not true positives. Never changes the records.
+    rerun_dir: str | None = None
+    rerun_only_failures: bool = False
 
     def frames_for(self, s: Scenario) -> int:
         return max(self.min_frames, int(round(s.frames * self.frames_scale)))
@@ -66,6 +70,10 @@ class SweepConfig:
 
 def frame_seed(run_seed: int, scenario_id: str, frame_index: int) -> np.random.SeedSequence:
     return np.random.SeedSequence([run_seed, zlib.crc32(scenario_id.encode()), frame_index])
+
+
+def rerun_path(cfg: SweepConfig, s: Scenario) -> Path | None:
+    return Path(cfg.rerun_dir) / f"{s.id}__{shard_key(cfg, s)}.rrd" if cfg.rerun_dir else None
 
 
 def shard_key(cfg: SweepConfig, s: Scenario) -> str:
@@ -105,6 +113,11 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False) -> tu
                                np.random.SeedSequence([cfg.run_seed, zlib.crc32(s.id.encode()), NOISE_BANK_KEY]))
         renderer = Renderer(scene.model, intr.width, intr.height)
         model_hash = scene.model_hash()
+        recorder = None
+        if cfg.rerun_dir:
+            from benchmarks.viz_rerun import ScenarioRecorder
+
+            recorder = ScenarioRecorder(s, scene, rerun_path(cfg, s), only_failures=cfg.rerun_only_failures)
     except Exception as exc:  # a scene that cannot be built: one error row per frame
         return [_error_row(s, i, exc) for i in range(n)], kept
     try:
@@ -136,10 +149,14 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False) -> tu
                 })
                 if keep_frames:
                     kept.append((frame, result, truth, vis))
+                if recorder is not None:
+                    recorder.log_frame(frame, result, truth, vis, rows[-1], clean_depth=clean.depth)
             except Exception as exc:
                 rows.append(_error_row(s, i, exc))
     finally:
         renderer.close()
+        if recorder is not None:
+            recorder.close()
     return rows, kept
 
 
@@ -176,7 +193,8 @@ def run_sweep(cfg: SweepConfig, out: Path, progress: bool = True) -> pd.DataFram
     shards = Path(out) / "shards"
     shards.mkdir(parents=True, exist_ok=True)
     paths = {s.id: shards / f"{s.id}__{shard_key(cfg, s)}.parquet" for s in cfg.scenarios}
-    todo = [s for s in cfg.scenarios if not paths[s.id].exists()]
+    todo = [s for s in cfg.scenarios
+            if not paths[s.id].exists() or (cfg.rerun_dir and not rerun_path(cfg, s).exists())]
     total = sum(cfg.frames_for(s) for s in todo)
     bar = None
     if progress and todo:

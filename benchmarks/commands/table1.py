@@ -22,6 +22,10 @@ def add_sweep_arguments(p) -> None:
     p.add_argument("--catalogue", action="append", default=None,
                    help="catalogue(s) to run (default: table1 and negatives)")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--rerun", metavar="FILE.rrd", default=None,
+                   help="also record the run for the Rerun viewer (open with `wheelsim view FILE.rrd`)")
+    p.add_argument("--rerun-only", choices=["all", "failures"], default="all",
+                   help="with --rerun: log every frame, or only frames that were not true positives")
 
 
 def register(sub) -> None:
@@ -62,8 +66,10 @@ def config_from_args(args):
     cats = args.catalogue or ["table1", "negatives"]
     scenarios = tuple(s for c in cats for s in load_catalogue(catalogue_path(c)))
     workers = args.workers or os.cpu_count() or 1
+    rerun_dir = str(Path(args.out) / "rerun") if getattr(args, "rerun", None) else None
     return SweepConfig(scenarios=scenarios, run_seed=args.seed, frames_scale=scale, detector=args.detector,
-                       overrides=parse_overrides(args.set), workers=workers)
+                       overrides=parse_overrides(args.set), workers=workers, rerun_dir=rerun_dir,
+                       rerun_only_failures=getattr(args, "rerun_only", "all") == "failures")
 
 
 def run(args) -> int:
@@ -79,6 +85,13 @@ def run(args) -> int:
     timing = {"wall_s": wall, "frames": int(len(df)), "workers": cfg.workers, "render_s": col("t_render_s"),
               "noise_s": col("t_noise_s"), "detect_s": col("t_detect_s"), "score_s": col("t_score_s")}
     files = write_report(out, cfg, df, timing)
+    if cfg.rerun_dir:
+        from benchmarks.sweep import rerun_path
+        from benchmarks.viz_rerun import merge_recordings
+
+        rrd = merge_recordings([rerun_path(cfg, s) for s in cfg.scenarios], Path(args.rerun))
+        print(f"rerun recording: {rrd} ({rrd.stat().st_size / max(len(df), 1) / 1024:.0f} KiB per frame); "
+              f"open it with `wheelsim view {rrd}`")
     md = files["markdown"].read_text()
     print(md.split("## Trends")[0].rstrip())
     print(f"\nreport: {files['markdown']}  records: {files['records_parquet']}  manifest: {files['manifest']}")
