@@ -185,9 +185,11 @@ class DepthNoise:
         H, W = z0.shape
         m = np.zeros(z0.shape, dtype=bool)
         if p.sun_dropout > 0:
-            coarse = rng.random((max(2, H // 16), max(2, W // 16))).astype(np.float32)
-            field = cv2.resize(coarse, (W, H), interpolation=cv2.INTER_LINEAR)
-            m |= field < p.sun_dropout
+            # Blobs: a coarse random field, smoothed and upsampled, thresholded at its own quantile
+            # so that the lost share is sun_dropout.
+            coarse = cv2.GaussianBlur(rng.random((max(4, H // 16), max(4, W // 16))).astype(np.float32), (3, 3), 0)
+            thr = np.float32(np.quantile(coarse, p.sun_dropout))
+            m |= cv2.resize(coarse, (W, H), interpolation=cv2.INTER_LINEAR) < thr
         if math.isfinite(p.sun_range_m):
             # Beyond sun_range the pattern's contrast drops under the ambient IR: returns thin out
             # linearly to none 1 m further.
