@@ -230,4 +230,6 @@ def run_sweep(cfg: SweepConfig, out: Path, progress: bool = True) -> pd.DataFram
             df[k] = v
         frames.append(df)
     df = pd.concat(frames, ignore_index=True)
-    return df
+    # One column order whatever the shards held (error rows carry fewer columns).
+    first = ["scenario_id", "frame_index", *_scenario_columns(cfg.scenarios[0]).keys(), "outcome"]
+    return df[first + sorted(c for c in df.columns if c not in first)]
