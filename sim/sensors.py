@@ -12,7 +12,8 @@ Stages:
   4. ``incidence_dropout``    no return at grazing incidence (> max_incidence)
   5. ``dark_dropout``         dropout on dark surfaces (needs the RGB render)
   6. ``sunlight_dropout``     IR from sunlight washes out the pattern (per environment condition)
-  7. ``lateral_noise``        sigma_L = 0.8 + 0.035 theta/(pi/2 - theta) px     (Nguyen 2012, eq. 3)
+  7. ``lateral_noise``        sigma_L = 0.8 px at normal incidence (Nguyen 2012, eq. 3: 0.8 + 0.035
+                              theta/(pi/2 - theta); the theta term, < 10% below 60 deg, is left out)
   8. ``axial_noise``          sigma_z = 1.2 mm + 1.9 mm (z - 0.4)^2 + 0.1 mm theta^2/(sqrt(z)(pi/2-theta)^2)
                               (Nguyen, Izadi, Lovell 2012, eq. 2), times the condition's factor; the
                               Gaussian part is reduced so that with stage 9 the total SD is sigma_z
@@ -135,23 +136,31 @@ class DepthNoise:
     def __init__(self, intr: CameraIntrinsics, params: DepthNoiseParams, seed: int | np.random.SeedSequence):
         self.intr, self.p = intr, params
         bank_rng = np.random.default_rng(seed)
-        n = self.BANK
-        self._normal = bank_rng.standard_normal(n + 4 * intr.width * intr.height, dtype=np.float32)
-        self._uniform = bank_rng.random(n + intr.width * intr.height, dtype=np.float32)
         H, W = intr.height, intr.width
-        self._grid_u = np.tile(np.arange(W, dtype=np.float32), (H, 1))
-        self._grid_v = np.tile(np.arange(H, dtype=np.float32)[:, None], (1, W))
+        self._normal = bank_rng.standard_normal(self.BANK + H * W, dtype=np.float32)
+        self._uniform = bank_rng.random(self.BANK + H * W, dtype=np.float32)
+        # Lateral displacements (pixels, rounded: the sensor reports whole pixels) for
+        # sigma_L = lateral_a_px * noise_factor, as int16 (dx, dy) pairs; frames read windows of it.
+        lat = params.lateral_a_px * params.noise_factor
+        n_lat = self.BANK // 4 + H * W
+        self._lateral = np.rint(bank_rng.standard_normal((n_lat, 2), dtype=np.float32) * lat).astype(np.int16)
+        self._base_map = np.dstack(np.meshgrid(np.arange(W, dtype=np.int16), np.arange(H, dtype=np.int16)))
         self._fb = float(intr.fx * params.baseline_m)
 
-    def _normals(self, rng: np.random.Generator, k: int = 1) -> np.ndarray:
+    def _normals(self, rng: np.random.Generator) -> np.ndarray:
         H, W = self.intr.height, self.intr.width
         o = int(rng.integers(0, self.BANK))
-        return self._normal[o:o + k * H * W].reshape((k, H, W) if k > 1 else (H, W))
+        return self._normal[o:o + H * W].reshape(H, W)
 
     def _uniforms(self, rng: np.random.Generator) -> np.ndarray:
         H, W = self.intr.height, self.intr.width
         o = int(rng.integers(0, self.BANK))
         return self._uniform[o:o + H * W].reshape(H, W)
+
+    def _lateral_map(self, rng: np.random.Generator) -> np.ndarray:
+        H, W = self.intr.height, self.intr.width
+        o = int(rng.integers(0, self.BANK // 4))
+        return self._base_map + self._lateral[o:o + H * W].reshape(H, W, 2)
 
     # -- stages ------------------------------------------------------------------------------
     def projector_shadow(self, z0: np.ndarray) -> np.ndarray:
@@ -166,19 +175,23 @@ class DepthNoise:
         upsampled: 4x less work for the costliest stage.
         """
         H, W = z0.shape
-        zs = z0[::2, ::2]
+        return cv2.resize(self._shadow_half(np.ascontiguousarray(z0[::2, ::2])), (W, H),
+                          interpolation=cv2.INTER_NEAREST).view(bool)
+
+    def _shadow_half(self, zs: np.ndarray) -> np.ndarray:
         invz = cv2.divide(self._fb / 2.0, zs)  # 0 where zs == 0 (no surface: as if infinitely far)
-        up = self._grid_u[: zs.shape[0], : zs.shape[1]] - invz
+        up = np.arange(zs.shape[1], dtype=np.float32)[None, :] - invz
         reach = int(math.ceil(self._fb / 2.0 / self.p.min_range_m)) + 1
         win = cv2.erode(up, np.ones((1, reach), np.uint8), anchor=(0, 0), borderType=cv2.BORDER_REPLICATE)
         shadow = np.zeros(zs.shape, dtype=np.uint8)
         shadow[:, :-1] = win[:, 1:] < up[:, :-1] - 0.5
-        return cv2.resize(shadow, (W, H), interpolation=cv2.INTER_NEAREST).view(bool)
+        return shadow
 
-    def edge_mask(self, z0: np.ndarray) -> np.ndarray:
-        """Pixels whose 3x3 neighbourhood spans a depth range above ``edge_jump`` times their depth."""
-        grad = cv2.morphologyEx(z0, cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8))
-        return grad > z0 * np.float32(self.p.edge_jump)
+    def _edges_half(self, zs: np.ndarray) -> np.ndarray:
+        """Depth discontinuities on the 2x grid: 3x3 depth range above ``edge_jump`` times depth,
+        which upsampled marks a 2-6 px band (the sensor rejects mixed pixels near edges)."""
+        grad = cv2.morphologyEx(zs, cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8))
+        return (grad > zs * np.float32(self.p.edge_jump)).view(np.uint8)
 
     def sunlight_mask(self, z0: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         p = self.p
@@ -208,45 +221,40 @@ class DepthNoise:
         p = self.p
         H, W = depth.shape
         z0 = np.fmax(np.asarray(depth, dtype=np.float32), np.float32(0.0))  # NaN -> 0 (no surface)
-        invalid = (z0 < p.min_range_m) | (z0 > p.max_range_m)
-        invalid |= self.projector_shadow(z0)
-        invalid |= self.edge_mask(z0)
-        # Incidence angle and both sigmas on a 4x coarser grid (they vary smoothly), upsampled.
+        invalid = cv2.inRange(z0, p.min_range_m, p.max_range_m) == 0  # range gate (and no surface)
+        zh = np.ascontiguousarray(z0[::2, ::2])
+        half = cv2.bitwise_or(self._shadow_half(zh), self._edges_half(zh))
+        # Incidence angle and the axial sigma on a 4x coarser grid (they vary smoothly).
         k = 4
         zs = z0[k // 2::k, k // 2::k]
         theta_s = incidence_angle_small(z0, self.intr, k)
-        grazing_s = ~(theta_s < p.max_incidence_rad)
+        half |= cv2.resize((~(theta_s < p.max_incidence_rad)).view(np.uint8), (W // 2, H // 2),
+                           interpolation=cv2.INTER_NEAREST)
+        invalid |= cv2.resize(half, (W, H), interpolation=cv2.INTER_NEAREST).view(bool)
         th = np.nan_to_num(np.minimum(theta_s, np.float32(1.5)))
-        ratio = th / (np.float32(np.pi / 2) - th)
-        lat_s = ((p.lateral_a_px + p.lateral_b_px * ratio) * p.noise_factor).astype(np.float32)
         zc = np.maximum(zs, np.float32(p.axial_z0))
         # Nguyen's sigma is the measured total, quantisation included: the Gaussian stage supplies
         # what the 1/8-px disparity step (uniform, SD = dz/sqrt(12), dz = z^2 step / (f b)) does not.
         sig_total = axial_sigma(zc, th, p) * p.noise_factor
         q = zc * zc * (p.subpixel / self._fb)
         sig_s = np.sqrt(np.maximum(sig_total**2 - q * q / 12.0, 0.0)).astype(np.float32)
-        up = lambda a: cv2.resize(a, (W, H), interpolation=cv2.INTER_NEAREST)  # noqa: E731
-        invalid |= up(grazing_s.view(np.uint8)).view(bool)
         if rgb is not None and p.dark_dropout > 0:
             luma = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
             invalid |= (luma < p.dark_luma * 255) & (self._uniforms(rng) < p.dark_dropout)
         if p.sun_dropout > 0 or math.isfinite(p.sun_range_m):
             invalid |= self.sunlight_mask(z0, rng)
         z0 *= ~invalid  # invalid -> 0, carried through the lateral resampling
-        # Lateral noise: resample the depth at pixel offsets ~ N(0, sigma_L px).
-        n = self._normals(rng, 3)
-        sig_l = up(lat_s)
-        mu = cv2.add(self._grid_u, cv2.multiply(n[0], sig_l))
-        mv = cv2.add(self._grid_v, cv2.multiply(n[1], sig_l))
-        z = cv2.remap(z0, mu, mv, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
+        # Lateral noise: every pixel reports the depth of a neighbour offset by N(0, sigma_L) px,
+        # rounded (Nguyen's sigma_L at normal incidence; its theta term adds < 10% below 60 deg and
+        # is left out so the offsets can come from a precomputed int16 bank).
+        z = cv2.remap(z0, self._lateral_map(rng), None, cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
         # Axial noise (Nguyen 2012, eq. 2), scaled by the condition's factor.
-        z = cv2.add(z, cv2.multiply(n[2], up(sig_s)))
-        missing = z <= 0.05
+        z = cv2.add(z, cv2.multiply(self._normals(rng), cv2.resize(sig_s, (W, H), interpolation=cv2.INTER_NEAREST)))
         # Disparity quantisation to 1/8 pixel (cv2.divide gives 0 where dividing by 0).
-        step = p.subpixel
-        disp = np.rint(cv2.divide(self._fb / step, z))
-        missing |= disp <= 0
-        z = cv2.divide(self._fb / step, disp)
+        fbq = self._fb / p.subpixel
+        disp = np.rint(cv2.divide(fbq, z))
+        missing = (z <= 0.05) | (disp <= 0)
+        z = cv2.divide(fbq, disp)
         # NaN where missing, without a (slow, branchy) masked store: OR the NaN bit pattern in.
         bits = z.view(np.uint32)
         bits |= missing.astype(np.uint32) * np.uint32(0x7FC00000)
