@@ -1,1 +1,27 @@
-"""wheelsim: sim."""
+"""wheelsim.sim: scene composition, rendering, sensor models, ground truth, mecanum drive.
+
+Public names are re-exported lazily (PEP 562) so that ``import sim.errors`` stays light and the
+scenario/scene modules can import each other's types without cycles.
+"""
+
+from importlib import import_module
+
+_EXPORTS = {
+    "WheelsimError": "sim.errors",
+    "CameraIntrinsics": "sim.frame", "Frame": "sim.frame", "depth_to_points": "sim.frame",
+    "invert_transform": "sim.frame", "transform_points": "sim.frame",
+    "Scene": "sim.scene", "build_scene": "sim.scene", "place_chair": "sim.scene", "viewpoint_pose": "sim.scene",
+    "Renderer": "sim.render",
+    "DepthNoise": "sim.sensors", "DepthNoiseParams": "sim.sensors", "params_for_condition": "sim.sensors",
+    "capture": "sim.sensors",
+    "FrameTruth": "sim.truth", "frame_truth": "sim.truth", "visible_ramp": "sim.truth",
+    "RampTruth": "sim.props", "StairTruth": "sim.props", "ObstacleTruth": "sim.props",
+    "MecanumDrive": "sim.mecanum",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'sim' has no attribute {name!r}")
