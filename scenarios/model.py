@@ -118,6 +118,7 @@ class StructureSpec(_Model):
     ramps: tuple[RampSpec, ...] = ()
     stairs: StairsSpec | None = None
     van_floor_height_m: float = Field(0.55, gt=0.1, le=1.5)
+    van_ramp_side: Literal["rear", "side"] = Field("rear", description="van: ramp deployed at the rear or the side door")
 
     @model_validator(mode="after")
     def _consistent(self):

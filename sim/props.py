@@ -328,38 +328,53 @@ def add_curb_ramp(spec: mujoco.MjSpec, name: str, r: RampSpec, origin) -> RampTr
     return truth
 
 
-def add_van(spec: mujoco.MjSpec, name: str, r: RampSpec, origin, floor_height: float) -> RampTruth:
-    """A van with its rear ramp deployed: the ramp rises from ``origin`` to the van floor.
+def add_van(spec: mujoco.MjSpec, name: str, r: RampSpec, origin, floor_height: float,
+            side: str = "rear") -> RampTruth:
+    """A van with its ramp deployed at the rear or the side door; the ramp rises from ``origin``
+    (bottom-edge centre) to the van floor.
 
-    The van (4.8 x 1.9 x 1.9 m body, open rear) stands beyond the ramp's top edge; the ramp's rise
-    is the floor height (run = floor / tan(slope) when ``slope_deg`` is given).
+    The van body (4.8 x 1.9 x 1.9 m, 5 cm walls) stands beyond the ramp's top edge: its long axis
+    along the run for a rear ramp (open rear between two pillars), across the run for a side ramp
+    (a door opening 0.2 m wider than the ramp in the near side wall). The ramp's rise is the floor
+    height (run = floor / tan(slope) when ``slope_deg`` is given).
     """
     origin = np.asarray(origin, dtype=np.float64)
-    if r.slope_deg is not None:
-        run = floor_height / math.tan(r.slope_rad)
-    else:
-        run = r.run_m
+    run = floor_height / math.tan(r.slope_rad) if r.slope_deg is not None else r.run_m
     rr = r.model_copy(update={"run_m": run, "rise_m": floor_height, "slope_deg": None, "top_landing_m": 0.0,
                               "sides": "open"})
     truth = add_ramp(spec, name, rr, origin, kind="van_ramp")
-    Rz = _rot_z(r.yaw_rad)
     van_len, van_w, van_h, t = 4.8, 1.9, 1.9, 0.05
     body = (0.85, 0.86, 0.9)
-    c0 = origin + Rz @ np.array([run + van_len / 2, 0.0, 0.0])
+    zf = floor_height
+    if side == "rear":
+        yaw = r.yaw_rad
+        c0 = origin + _rot_z(r.yaw_rad) @ np.array([run + van_len / 2, 0.0, 0.0])
+    else:  # van's long axis across the run; its near side wall at the ramp's top edge
+        yaw = r.yaw_rad + math.pi / 2
+        c0 = origin + _rot_z(r.yaw_rad) @ np.array([run + van_w / 2, 0.0, 0.0])
+    Rv = _rot_z(yaw)
 
     def box(tag, local_centre, half, rgb=body):
-        c = c0 + Rz @ np.asarray(local_centre, dtype=np.float64)
-        add_box(spec, spec.worldbody, f"{name}_{tag}", c, half, yaw=r.yaw_rad, rgb=rgb)
+        c = c0 + Rv @ np.asarray(local_centre, dtype=np.float64)
+        add_box(spec, spec.worldbody, f"{name}_{tag}", c, half, yaw=yaw, rgb=rgb)
 
-    zf = floor_height
     box("floor", [0, 0, zf / 2], [van_len / 2, van_w / 2, zf / 2], rgb=(0.25, 0.25, 0.27))
     box("roof", [0, 0, zf + van_h - t / 2], [van_len / 2, van_w / 2, t / 2])
     box("front", [van_len / 2 - t / 2, 0, zf + van_h / 2], [t / 2, van_w / 2, van_h / 2])
-    for side in (-1, 1):
-        box(f"side_{side:+d}", [0, side * (van_w / 2 - t / 2), zf + van_h / 2], [van_len / 2, t / 2, van_h / 2])
-        # Rear pillars beside the opening, narrower than the body so the ramp stays visible.
-        box(f"pillar_{side:+d}", [-van_len / 2 + t / 2, side * (van_w / 2 - 0.15), zf + van_h / 2],
-            [t / 2, 0.15, van_h / 2])
+    if side == "rear":
+        for sgn in (-1, 1):
+            box(f"side_{sgn:+d}", [0, sgn * (van_w / 2 - t / 2), zf + van_h / 2], [van_len / 2, t / 2, van_h / 2])
+            # Rear pillars beside the opening, narrower than the body so the ramp stays visible.
+            box(f"pillar_{sgn:+d}", [-van_len / 2 + t / 2, sgn * (van_w / 2 - 0.15), zf + van_h / 2],
+                [t / 2, 0.15, van_h / 2])
+    else:
+        box("back", [-van_len / 2 + t / 2, 0, zf + van_h / 2], [t / 2, van_w / 2, van_h / 2])
+        box("far_side", [0, van_w / 2 - t / 2, zf + van_h / 2], [van_len / 2, t / 2, van_h / 2])
+        door = r.width_m + 0.2
+        seg = (van_len - door) / 2
+        for sgn in (-1, 1):  # the near side wall (y = -van_w/2) with the door opening in the middle
+            box(f"near_side_{sgn:+d}", [sgn * (door / 2 + seg / 2), -van_w / 2 + t / 2, zf + van_h / 2],
+                [seg / 2, t / 2, van_h / 2])
     return truth
 
 

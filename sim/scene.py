@@ -126,7 +126,7 @@ def build_scene(scenario: Scenario, rng: np.random.Generator | None = None) -> S
         if k:
             origin = origin + props._rot_z(r.yaw_rad) @ np.array([0.0, 4.0 * k, 0.0])
         if st.kind == "van":
-            truth = props.add_van(spec, name, r, origin, st.van_floor_height_m)
+            truth = props.add_van(spec, name, r, origin, st.van_floor_height_m, st.van_ramp_side)
         elif st.kind == "curb_ramp" or r.kind == "curb_ramp":
             truth = props.add_curb_ramp(spec, name, r, origin)
         else:
