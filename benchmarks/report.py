@@ -279,7 +279,7 @@ def write_report(out: Path, cfg, df: pd.DataFrame, timing: dict) -> dict[str, Pa
     r = cfg.rules
     cfg_text = (f"Run seed {cfg.run_seed}, frames x{cfg.frames_scale:g} of the paper's counts, detector preset "
                 f"`{cfg.detector}`{' with ' + str(dict(cfg.overrides)) if cfg.overrides else ''}. Match rules: corners within "
-                f"{r.corner_tol_m:.2f} m (the corners in view), slope within {math.degrees(r.slope_tol_rad):.1f}°, "
+                f"{r.corner_tol_m:.2f} m + {r.corner_tol_per_m:.2f} m per metre of range (the corners in view), slope within {math.degrees(r.slope_tol_rad):.1f}°, "
                 f"width within {r.width_tol_m:.2f} m (when fully in view), heading within {math.degrees(r.heading_tol_rad):.0f}°, ramp observable "
                 f"when ≥ {100 * r.min_visible_fraction:.0f}% of it is in view (docs/scoring.md).")
     write_markdown(files["markdown"], t, neg, cfg_text, timing)

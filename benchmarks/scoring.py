@@ -5,8 +5,8 @@ Rules (docs/scoring.md; the :class:`ScoringRules` values are recorded with every
 * Visibility (:func:`sim.truth.visible_ramp`): a ramp is **observable** when at least
   ``min_visible_fraction`` of its area is in view (in the image, within the detector's range,
   not occluded); each corner is visible or not.
-* A detection **matches** a truth ramp when every *visible* true corner is within ``corner_tol_m``
-  of the detected corner of the same name (far-left, far-right, near-right, near-left), the width
+* A detection **matches** a truth ramp when every *visible* true corner is within
+  ``corner_tol_m + corner_tol_per_m * range`` (its distance from the camera) of the detected corner of the same name (far-left, far-right, near-right, near-left), the width
   is within ``width_tol_m`` (checked when a left and a right corner of the same edge are visible,
   i.e. the ramp's full width is in view), the slope within ``slope_tol_rad``, the direction of
   travel within ``heading_tol_rad``, and the detection's centre lies on the true ramp (within
@@ -35,7 +35,8 @@ from sim.truth import VisibleRamp
 class ScoringRules:
     """Tolerances of a match (SI units) and the profile used to check verdicts."""
 
-    corner_tol_m: float = 0.20
+    corner_tol_m: float = 0.15
+    corner_tol_per_m: float = 0.03  # + this much per metre of the corner's range (noise, block size grow with it)
     slope_tol_rad: float = math.radians(2.0)
     width_tol_m: float = 0.20
     heading_tol_rad: float = math.radians(10.0)
@@ -51,6 +52,7 @@ class ScoringRules:
 class MatchErrors:
     corner_max_m: float
     corner_mean_m: float
+    corner_excess_m: float  # largest (error - tolerance at that corner's range); <= 0 when all are within
     slope_rad: float
     width_m: float
     heading_rad: float
@@ -58,7 +60,7 @@ class MatchErrors:
     corners_judged: int
 
     def within(self, r: ScoringRules) -> bool:
-        corners_ok = self.corners_judged == 0 or self.corner_max_m <= r.corner_tol_m
+        corners_ok = self.corners_judged == 0 or self.corner_excess_m <= 0.0
         width_ok = math.isnan(self.width_m) or self.width_m <= r.width_tol_m
         return (corners_ok and width_ok and self.slope_rad <= r.slope_tol_rad
                 and self.heading_rad <= r.heading_tol_rad and self.offset_m <= r.corner_tol_m)
@@ -85,7 +87,7 @@ def _offset_from_rectangle(p: np.ndarray, truth) -> float:
     return float(np.linalg.norm(p - closest))
 
 
-def match_errors(det, truth, visible: VisibleRamp, up_cam: np.ndarray) -> MatchErrors:
+def match_errors(det, truth, visible: VisibleRamp, up_cam: np.ndarray, rules: ScoringRules | None = None) -> MatchErrors:
     """Errors of detection ``det`` (a :class:`perception.ramp.RampDetection`) against a truth ramp.
 
     ``corner_max_m``/``corner_mean_m`` cover the visible corners (all four when none is visible,
@@ -96,9 +98,12 @@ def match_errors(det, truth, visible: VisibleRamp, up_cam: np.ndarray) -> MatchE
     err = np.linalg.norm(corners - truth.corners, axis=1)
     cv = np.asarray(visible.corner_visible, dtype=bool)
     e = err[cv] if cv.any() else err
+    r = rules or ScoringRules()
+    tol = r.corner_tol_m + r.corner_tol_per_m * np.linalg.norm(truth.corners, axis=1)
+    excess = (err - tol)[cv] if cv.any() else err - tol
     full_width = bool((cv[0] and cv[1]) or (cv[2] and cv[3]))
     return MatchErrors(
-        corner_max_m=float(e.max()), corner_mean_m=float(e.mean()),
+        corner_max_m=float(e.max()), corner_mean_m=float(e.mean()), corner_excess_m=float(excess.max()),
         slope_rad=abs(float(det.slope_rad) - truth.slope),
         width_m=abs(float(det.width_m) - truth.width) if full_width else float("nan"),
         heading_rad=_horizontal_angle(np.asarray(det.travel_dir_cam), truth.run_dir, up_cam),
@@ -143,7 +148,7 @@ def score_frame(detections, truths_cam, visibles, up_cam: np.ndarray, expect_ram
     if expect_ramp:
         for ti, (t, v) in enumerate(zip(truths_cam, visibles)):
             for di, d in enumerate(dets):
-                e = match_errors(d, t, v, up_cam)
+                e = match_errors(d, t, v, up_cam, rules)
                 pairs.append((e.corner_max_m, ti, di, e))
     pairs.sort(key=lambda x: x[0])
     used_t, used_d, matched = set(), set(), {}

@@ -152,7 +152,7 @@ class SensorSpec(_Model):
     mount_x_m: float = Field(0.52, ge=-1.0, le=1.0, description="front mast (models/wheelchair)")
     mount_y_m: float = Field(0.0, ge=-1.0, le=1.0)
     mount_z_m: float = Field(1.00, gt=0.1, le=2.5)
-    pitch_deg: float = Field(40.0, ge=-10.0, le=90.0, description="downward pitch of the optical axis")
+    pitch_deg: float = Field(25.0, ge=-10.0, le=90.0, description="downward pitch of the optical axis")
     noise: bool = True
 
     @property

@@ -108,3 +108,14 @@ def test_non_traversable_flag_is_checked():
     wrong = score_frame([_det(steep, traversable=True)], [steep], [ALL_VISIBLE], UP, True, R)
     assert ok.outcome == wrong.outcome == "tp"
     assert (ok.verdict_ok, wrong.verdict_ok, ok.truth_traversable) == (1.0, 0.0, 0.0)
+
+
+def test_corner_tolerance_grows_with_range():
+    t = _truth()  # near corners ~2.2 m away (tolerance 0.216 m), far corners ~4.6 m (0.288 m)
+    det = _det(t)
+    far_off = Det(corners_cam=t.corners + np.array([[0.25, 0, 0], [0.25, 0, 0], [0, 0, 0], [0, 0, 0]]),
+                  slope_rad=t.slope, width_m=t.width, travel_dir_cam=det.travel_dir_cam)
+    near_off = Det(corners_cam=t.corners + np.array([[0, 0, 0], [0, 0, 0], [0.25, 0, 0], [0.25, 0, 0]]),
+                   slope_rad=t.slope, width_m=t.width, travel_dir_cam=det.travel_dir_cam)
+    assert score_frame([far_off], [t], [ALL_VISIBLE], UP, True, R).outcome == "tp"
+    assert score_frame([near_off], [t], [ALL_VISIBLE], UP, True, R).outcome == "fp"
