@@ -1,0 +1,442 @@
+"""Laser-plane geometry: exact triangulation, plane fitting and laser-plane calibration.
+
+All points are in the camera optical frame (x right, y down, z forward; metres unless a caller
+works in millimetres throughout, as the real recordings do). A plane is ``n . X = d`` with
+``|n| = 1`` and ``d >= 0`` (``d`` is the camera centre's distance to the plane).
+
+Exact triangulation (:func:`triangulate`): the camera ray of a stripe centre (u, v) is
+``r = ((u - cx)/fx, (v - cy)/fy, 1)`` (after undistortion when distortion coefficients are
+given); its intersection with the calibrated laser plane is ``X = d / (n . r) * r``.
+
+Laser-plane calibration (:func:`calibrate_laser_plane`), the standard procedure (Zhou & Zhang,
+"Complete calibration of a structured light stripe vision sensor through planar target of unknown
+orientations", Image Vision Comput. 23, 2005): images of a flat target at several poses whose
+planes are known in the camera frame (from a checkerboard / circle-grid pose, or a fixture);
+the stripe pixels on each target are back-projected onto that target's plane, and one plane is
+fitted to all of these 3D points (total least squares, optionally with RANSAC against stray
+pixels). The plane is determined as soon as the points are not all on one line: two or more target
+poses whose stripes are not collinear (one flat target gives a single line and is rejected as
+``"collinear_points"``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from perception.laser_stripe import StripeProfile
+from sim.errors import WheelsimError
+from sim.frame import CameraIntrinsics
+
+__all__ = [
+    "Plane", "LaserPoints", "TargetView", "PlaneCalibration", "pixel_rays", "triangulate", "fit_plane",
+    "calibrate_laser_plane", "target_from_chessboard", "target_from_circle_grid",
+]
+
+
+@dataclass(frozen=True)
+class Plane:
+    """A plane ``normal . X = offset`` (unit normal, offset >= 0), in the frame named by ``frame``.
+
+    Attributes:
+        normal: (3,) unit normal.
+        offset: distance from the frame's origin to the plane (same unit as the points).
+        frame: "cam" (optical frame) unless stated otherwise.
+    """
+
+    normal: np.ndarray
+    offset: float
+    frame: str = "cam"
+
+    def __post_init__(self) -> None:
+        n = np.asarray(self.normal, dtype=np.float64).reshape(-1)
+        if n.shape != (3,) or not np.all(np.isfinite(n)) or not np.isfinite(self.offset):
+            raise WheelsimError("Plane: expected a finite (3,) normal and a finite offset")
+        norm = float(np.linalg.norm(n))
+        if norm < 1e-12:
+            raise WheelsimError("Plane: the normal must not be zero")
+        n = n / norm
+        d = float(self.offset) / norm
+        if d < 0:
+            n, d = -n, -d
+        object.__setattr__(self, "normal", n)
+        object.__setattr__(self, "offset", d)
+
+    @classmethod
+    def from_point_normal(cls, point, normal, frame: str = "cam") -> "Plane":
+        n = np.asarray(normal, dtype=np.float64)
+        return cls(n, float(n @ np.asarray(point, dtype=np.float64)), frame)
+
+    @classmethod
+    def from_abcd(cls, a: float, b: float, c: float, d: float, frame: str = "cam") -> "Plane":
+        """From ``a x + b y + c z = d``."""
+        return cls(np.array([a, b, c], dtype=np.float64), float(d), frame)
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        return np.asarray(points, dtype=np.float64) @ self.normal - self.offset
+
+    def transformed(self, T_new_old: np.ndarray, frame: str) -> "Plane":
+        """The same plane in another frame (``T_new_old`` maps old coordinates into new)."""
+        R, t = np.asarray(T_new_old)[:3, :3], np.asarray(T_new_old)[:3, 3]
+        n = R @ self.normal
+        return Plane(n, self.offset + float(n @ t), frame)
+
+    def angle_to(self, other: "Plane") -> float:
+        """Angle (radians) between the two planes' normals (0..pi/2)."""
+        c = abs(float(self.normal @ other.normal))
+        return float(np.arccos(min(1.0, c)))
+
+    def to_dict(self) -> dict:
+        return {"normal": self.normal.tolist(), "offset": self.offset, "frame": self.frame}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Plane":
+        return cls(np.asarray(d["normal"], dtype=np.float64), float(d["offset"]), d.get("frame", "cam"))
+
+
+@dataclass(frozen=True)
+class LaserPoints:
+    """Triangulated stripe points.
+
+    Attributes:
+        points: (N, 3) float64 in the camera optical frame.
+        u, v: (N,) pixel coordinates they came from.
+        segment: (N,) int32 stripe segment of each point.
+        reason: "" when there are points, else why not.
+    """
+
+    points: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    segment: np.ndarray
+    reason: str = ""
+
+    def __post_init__(self) -> None:
+        p = self.points
+        if not isinstance(p, np.ndarray) or p.ndim != 2 or p.shape[1] != 3:
+            raise WheelsimError("LaserPoints.points: expected an (N, 3) array")
+        n = p.shape[0]
+        for name in ("u", "v", "segment"):
+            a = getattr(self, name)
+            if not isinstance(a, np.ndarray) or a.shape != (n,):
+                raise WheelsimError(f"LaserPoints.{name}: expected shape ({n},)")
+        if n and not np.all(np.isfinite(p)):
+            raise WheelsimError("LaserPoints.points: NaN or inf not allowed")
+        if n == 0 and not self.reason:
+            object.__setattr__(self, "reason", "no_points")
+
+    @property
+    def ok(self) -> bool:
+        return self.points.shape[0] > 0 and not self.reason
+
+    def __len__(self) -> int:
+        return int(self.points.shape[0])
+
+    def select(self, keep: np.ndarray) -> "LaserPoints":
+        keep = np.asarray(keep, dtype=bool)
+        return LaserPoints(self.points[keep], self.u[keep], self.v[keep], self.segment[keep],
+                           "" if keep.any() else (self.reason or "no_points"))
+
+
+def _check_intr(intr: CameraIntrinsics, size: tuple[int, int], what: str) -> None:
+    if not isinstance(intr, CameraIntrinsics):
+        raise WheelsimError(f"{what}: expected CameraIntrinsics, got {type(intr).__name__}")
+    if (intr.width, intr.height) != tuple(size):
+        raise WheelsimError(f"{what}: the stripe came from a {size[0]}x{size[1]} image but the intrinsics are "
+                            f"{intr.width}x{intr.height}")
+
+
+def pixel_rays(u: np.ndarray, v: np.ndarray, intr: CameraIntrinsics,
+               distortion: np.ndarray | None = None) -> np.ndarray:
+    """(N, 3) camera rays with z = 1 for pixels (u, v); undistorted when ``distortion`` is given.
+
+    Args:
+        u, v: (N,) pixel coordinates.
+        intr: pinhole intrinsics.
+        distortion: OpenCV coefficients (k1, k2, p1, p2[, k3...]) or None.
+    """
+    u = np.asarray(u, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    if distortion is None or not np.any(np.asarray(distortion)):
+        x = (u - intr.cx) / intr.fx
+        y = (v - intr.cy) / intr.fy
+    else:
+        pts = np.stack([u, v], axis=1).reshape(-1, 1, 2)
+        und = cv2.undistortPoints(pts, intr.K, np.asarray(distortion, dtype=np.float64),
+                                  criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-10)).reshape(-1, 2)
+        x, y = und[:, 0], und[:, 1]
+    return np.stack([x, y, np.ones_like(x)], axis=1)
+
+
+def intersect_rays(rays: np.ndarray, plane: Plane, min_cos: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """Intersections of rays from the origin with a plane: (points (N, 3), valid (N,) bool).
+
+    A ray is invalid when it is parallel to the plane or meets it behind the camera.
+    """
+    denom = rays @ plane.normal
+    ok = np.abs(denom) > min_cos * np.linalg.norm(rays, axis=1)
+    t = np.where(ok, plane.offset / np.where(ok, denom, 1.0), np.nan)
+    ok &= t > 0
+    return rays * t[:, None], ok
+
+
+def triangulate(profile: StripeProfile, intr: CameraIntrinsics, plane: Plane,
+                distortion: np.ndarray | None = None, max_range: float = np.inf) -> LaserPoints:
+    """Exact triangulation: each stripe centre's camera ray intersected with the laser plane.
+
+    Args:
+        profile: stripe centres.
+        intr: intrinsics of the image the profile came from.
+        plane: laser plane in the camera optical frame.
+        distortion: OpenCV distortion coefficients, or None for an ideal pinhole.
+        max_range: points farther than this from the camera (plane units) are dropped.
+
+    Returns:
+        The 3D points (camera frame); empty with a reason when the profile is empty or every ray is
+        parallel to the plane.
+
+    Raises:
+        WheelsimError: if the profile's image size differs from the intrinsics.
+    """
+    _check_intr(intr, profile.image_size, "triangulate")
+    if not profile.ok:
+        z = np.zeros(0)
+        return LaserPoints(np.zeros((0, 3)), z, z.copy(), np.zeros(0, dtype=np.int32), profile.reason or "no_stripe")
+    rays = pixel_rays(profile.u, profile.v, intr, distortion)
+    pts, ok = intersect_rays(rays, plane)
+    ok &= np.linalg.norm(np.where(ok[:, None], pts, 0.0), axis=1) <= max_range
+    if not np.any(ok):
+        z = np.zeros(0)
+        return LaserPoints(np.zeros((0, 3)), z, z.copy(), np.zeros(0, dtype=np.int32), "rays_parallel_to_plane")
+    return LaserPoints(pts[ok], profile.u[ok], profile.v[ok], profile.segment[ok], "")
+
+
+def fit_plane(points: np.ndarray, frame: str = "cam") -> tuple[Plane, float, float]:
+    """Total-least-squares plane through (N, 3) points.
+
+    Returns:
+        (plane, rms residual, collinearity ratio s2/s1 of the singular values: near 0 means the
+        points are (nearly) on one line and the plane is undetermined).
+    """
+    p = np.asarray(points, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 3:
+        raise WheelsimError(f"fit_plane: expected at least 3 points of shape (N, 3), got {p.shape}")
+    c = p.mean(axis=0)
+    _, s, vt = np.linalg.svd(p - c, full_matrices=False)
+    n = vt[2]
+    plane = Plane.from_point_normal(c, n, frame)
+    rms = float(s[2] / np.sqrt(p.shape[0]))
+    ratio = float(s[1] / s[0]) if s[0] > 0 else 0.0
+    return plane, rms, ratio
+
+
+@dataclass(frozen=True)
+class TargetView:
+    """One calibration image: the stripe found on a flat target whose plane is known.
+
+    Attributes:
+        profile: stripe centres in the image (only those on the target are used).
+        target: the target's plane in the camera optical frame.
+        region: optional (H, W) bool mask of the target's pixels; None = all crossings.
+        name: label for reports.
+    """
+
+    profile: StripeProfile
+    target: Plane
+    region: np.ndarray | None = None
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class PlaneCalibration:
+    """Result of :func:`calibrate_laser_plane`.
+
+    Attributes:
+        plane: the fitted laser plane (camera frame), or None when the calibration failed.
+        rms: RMS distance of the inlier points to the plane (plane units).
+        n_points: number of inlier points; n_views: views that contributed points.
+        per_view_rms: RMS residual of each view's points (NaN for a view without points).
+        points: (M, 3) inlier points used for the fit.
+        reason: "" on success, else why not ("too_few_points", "collinear_points", ...).
+    """
+
+    plane: Plane | None
+    rms: float
+    n_points: int
+    n_views: int
+    per_view_rms: tuple[float, ...]
+    points: np.ndarray
+    reason: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.plane is not None and not self.reason
+
+
+def _failed(reason: str, n_views: int) -> PlaneCalibration:
+    return PlaneCalibration(None, float("nan"), 0, 0, tuple([float("nan")] * n_views), np.zeros((0, 3)), reason)
+
+
+def calibrate_laser_plane(views: list[TargetView], intr: CameraIntrinsics, distortion: np.ndarray | None = None,
+                          inlier_threshold: float | None = None, rng: np.random.Generator | None = None,
+                          ransac_iters: int = 200, min_points: int = 20,
+                          min_collinearity: float = 0.02) -> PlaneCalibration:
+    """Fit the laser plane to stripe points on known target planes (Zhou & Zhang 2005 style).
+
+    Args:
+        views: calibration images (stripe + known target plane).
+        intr: camera intrinsics.
+        distortion: OpenCV distortion coefficients or None.
+        inlier_threshold: RANSAC inlier distance (plane units). None: a plain least-squares fit.
+        rng: random generator for RANSAC (required when ``inlier_threshold`` is given).
+        ransac_iters: RANSAC samples.
+        min_points: fewest points accepted.
+        min_collinearity: smallest accepted ratio of the second to the first singular value of the
+            points (below it they lie on one line and the plane is undetermined).
+
+    Returns:
+        The calibration; ``plane is None`` with a reason when it is not determined.
+    """
+    if not views:
+        return _failed("no_views", 0)
+    all_pts, owner = [], []
+    for i, view in enumerate(views):
+        _check_intr(intr, view.profile.image_size, f"calibrate_laser_plane: view {i}")
+        prof = view.profile
+        if not prof.ok:
+            continue
+        keep = np.ones(len(prof), dtype=bool)
+        if view.region is not None:
+            reg = np.asarray(view.region, dtype=bool)
+            if reg.shape != (intr.height, intr.width):
+                raise WheelsimError(f"calibrate_laser_plane: view {i} region must be {(intr.height, intr.width)}")
+            ui = np.clip(np.round(prof.u).astype(int), 0, intr.width - 1)
+            vi = np.clip(np.round(prof.v).astype(int), 0, intr.height - 1)
+            keep = reg[vi, ui]
+        if not np.any(keep):
+            continue
+        rays = pixel_rays(prof.u[keep], prof.v[keep], intr, distortion)
+        pts, ok = intersect_rays(rays, view.target)
+        all_pts.append(pts[ok])
+        owner.append(np.full(int(ok.sum()), i))
+    if not all_pts:
+        return _failed("too_few_points", len(views))
+    P = np.concatenate(all_pts)
+    who = np.concatenate(owner)
+    if P.shape[0] < max(3, min_points):
+        return _failed("too_few_points", len(views))
+    inl = np.ones(P.shape[0], dtype=bool)
+    if inlier_threshold is not None:
+        if rng is None:
+            raise WheelsimError("calibrate_laser_plane: RANSAC (inlier_threshold) needs an rng")
+        best = -1
+        for _ in range(ransac_iters):
+            idx = rng.choice(P.shape[0], 3, replace=False)
+            a, b, c = P[idx]
+            n = np.cross(b - a, c - a)
+            nn = np.linalg.norm(n)
+            if nn < 1e-12:
+                continue
+            n = n / nn
+            cnt_mask = np.abs((P - a) @ n) <= inlier_threshold
+            cnt = int(cnt_mask.sum())
+            if cnt > best:
+                best, inl = cnt, cnt_mask
+        if inl.sum() < max(3, min_points):
+            return _failed("too_few_points", len(views))
+    plane, rms, ratio = fit_plane(P[inl])
+    if ratio < min_collinearity:
+        return _failed("collinear_points", len(views))
+    if inlier_threshold is not None:  # refit once on the refined inliers
+        inl = np.abs(plane.signed_distance(P)) <= inlier_threshold
+        plane, rms, ratio = fit_plane(P[inl])
+    per_view = []
+    for i in range(len(views)):
+        m = inl & (who == i)
+        per_view.append(float(np.sqrt(np.mean(plane.signed_distance(P[m]) ** 2))) if m.any() else float("nan"))
+    n_views = int(len(np.unique(who[inl])))
+    return PlaneCalibration(plane, rms, int(inl.sum()), n_views, tuple(per_view), P[inl], "")
+
+
+def _board_region(image_shape: tuple[int, int], corners_px: np.ndarray, margin_px: float) -> np.ndarray:
+    hull = cv2.convexHull(corners_px.reshape(-1, 1, 2).astype(np.float32))
+    c = hull.reshape(-1, 2).mean(axis=0)
+    h = hull.reshape(-1, 2)
+    d = h - c
+    dn = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+    grown = (h + dn * margin_px).round().astype(np.int32)
+    mask = np.zeros(image_shape, dtype=np.uint8)
+    cv2.fillConvexPoly(mask, grown, 1)
+    return mask.astype(bool)
+
+
+def _pose_to_plane(rvec: np.ndarray, tvec: np.ndarray) -> Plane:
+    R, _ = cv2.Rodrigues(rvec)
+    n = R[:, 2]
+    return Plane.from_point_normal(tvec.reshape(3), n, "cam")
+
+
+def target_from_chessboard(gray: np.ndarray, intr: CameraIntrinsics, distortion: np.ndarray | None,
+                           pattern: tuple[int, int], square: tuple[float, float],
+                           margin_px: float = 0.0) -> tuple[Plane | None, np.ndarray | None, float, str]:
+    """A checkerboard's plane in the camera frame from one image (OpenCV corners + solvePnP).
+
+    Args:
+        gray: (H, W) uint8 image.
+        intr: camera intrinsics; distortion: OpenCV coefficients or None.
+        pattern: inner corners (columns, rows) as OpenCV counts them.
+        square: (x, y) size of one rectangle (plane units, e.g. mm).
+        margin_px: grow the region mask beyond the outer corners by this much.
+
+    Returns:
+        (plane, region mask (H, W) bool, reprojection RMS in px, reason); plane is None with a
+        reason when the board is not found.
+    """
+    g = np.asarray(gray)
+    if g.ndim != 2 or g.dtype != np.uint8:
+        raise WheelsimError("target_from_chessboard: expected an (H, W) uint8 grey image")
+    found, corners = cv2.findChessboardCorners(g, pattern, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
+    if found:
+        corners = cv2.cornerSubPix(g, corners, (7, 7), (-1, -1),
+                                   (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 60, 1e-4))
+    else:  # the sector-based detector copes with blur and strong distortion (sub-pixel already)
+        found, corners = cv2.findChessboardCornersSB(g, pattern)
+        if not found:
+            return None, None, float("nan"), "board_not_found"
+    obj = np.zeros((pattern[0] * pattern[1], 3), np.float64)
+    obj[:, :2] = np.mgrid[0:pattern[0], 0:pattern[1]].T.reshape(-1, 2) * np.asarray(square, dtype=np.float64)
+    dist = np.zeros(5) if distortion is None else np.asarray(distortion, dtype=np.float64)
+    ok, rvec, tvec = cv2.solvePnP(obj, corners, intr.K, dist, flags=cv2.SOLVEPNP_ITERATIVE)
+    if not ok:
+        return None, None, float("nan"), "pnp_failed"
+    proj, _ = cv2.projectPoints(obj, rvec, tvec, intr.K, dist)
+    rms = float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - corners.reshape(-1, 2)) ** 2, axis=1))))
+    region = _board_region(g.shape, corners.reshape(-1, 2), margin_px)
+    return _pose_to_plane(rvec, tvec), region, rms, ""
+
+
+def target_from_circle_grid(gray: np.ndarray, intr: CameraIntrinsics, distortion: np.ndarray | None,
+                            pattern: tuple[int, int], spacing: float,
+                            margin_px: float = 0.0) -> tuple[Plane | None, np.ndarray | None, float, str]:
+    """A symmetric circle grid's plane in the camera frame (OpenCV findCirclesGrid + solvePnP).
+
+    Same returns as :func:`target_from_chessboard`; ``spacing`` is the centre-to-centre distance.
+    """
+    g = np.asarray(gray)
+    if g.ndim != 2 or g.dtype != np.uint8:
+        raise WheelsimError("target_from_circle_grid: expected an (H, W) uint8 grey image")
+    found, centres = cv2.findCirclesGrid(g, pattern, flags=cv2.CALIB_CB_SYMMETRIC_GRID)
+    if not found:
+        return None, None, float("nan"), "grid_not_found"
+    obj = np.zeros((pattern[0] * pattern[1], 3), np.float64)
+    obj[:, :2] = np.mgrid[0:pattern[0], 0:pattern[1]].T.reshape(-1, 2) * float(spacing)
+    dist = np.zeros(5) if distortion is None else np.asarray(distortion, dtype=np.float64)
+    ok, rvec, tvec = cv2.solvePnP(obj, centres, intr.K, dist)
+    if not ok:
+        return None, None, float("nan"), "pnp_failed"
+    proj, _ = cv2.projectPoints(obj, rvec, tvec, intr.K, dist)
+    rms = float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - centres.reshape(-1, 2)) ** 2, axis=1))))
+    region = _board_region(g.shape, centres.reshape(-1, 2), margin_px)
+    return _pose_to_plane(rvec, tvec), region, rms, ""
