@@ -73,7 +73,10 @@ def frame_seed(run_seed: int, scenario_id: str, frame_index: int) -> np.random.S
 
 
 def rerun_path(cfg: SweepConfig, s: Scenario) -> Path | None:
-    return Path(cfg.rerun_dir) / f"{s.id}__{shard_key(cfg, s)}.rrd" if cfg.rerun_dir else None
+    if not cfg.rerun_dir:
+        return None
+    mode = "failures" if cfg.rerun_only_failures else "all"
+    return Path(cfg.rerun_dir) / f"{s.id}__{shard_key(cfg, s)}__{mode}.rrd"
 
 
 def shard_key(cfg: SweepConfig, s: Scenario) -> str:

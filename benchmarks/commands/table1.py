@@ -90,7 +90,8 @@ def run(args) -> int:
         from benchmarks.viz_rerun import merge_recordings
 
         rrd = merge_recordings([rerun_path(cfg, s) for s in cfg.scenarios], Path(args.rerun))
-        print(f"rerun recording: {rrd} ({rrd.stat().st_size / max(len(df), 1) / 1024:.0f} KiB per frame); "
+        logged = int((df["outcome"] != "tp").sum()) if cfg.rerun_only_failures else len(df)
+        print(f"rerun recording: {rrd} ({logged} frames, {rrd.stat().st_size / max(logged, 1) / 1024:.0f} KiB per frame); "
               f"open it with `wheelsim view {rrd}`")
     md = files["markdown"].read_text()
     print(md.split("## Trends")[0].rstrip())
