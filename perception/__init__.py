@@ -1,1 +1,2 @@
 """wheelsim: perception."""
+from perception.ramp import RampDetection, RampDetectionResult, RampParams, detect_ramps  # noqa: E402,F401

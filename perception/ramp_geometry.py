@@ -1,0 +1,561 @@
+"""Stages 3-6 of the incline detector: RANSAC incline per cluster, the ramp's rectangle, edges,
+slope vectors, verdict and the costmap stripes (Algorithm 1, lines 4-18).
+
+Coordinates. For an incline plane ``n . x = d`` (``n`` unit, pointing up) the horizontal uphill
+direction is ``g = -normalize(n - (n.up) up)``. The rectangle is expressed in a horizontal frame
+``(t, b, up)``: ``t`` is the direction of travel (``g`` turned by the side edges' measured skew,
+so that a cross-sloped ramp keeps its true running direction), ``b = up x t`` points left. Every
+point has plan coordinates ``s = p.t``, ``q = p.b`` and height ``h = p.up`` (relative to the
+sensor origin), and the plane's height over the plan is ``h(s, q) = (d - n_t s - n_b q) / n_up``.
+
+Landings and edges (lines 9-10). The outer half of a band beyond each end of the incline is a
+landing when it lies at one level and that level explains it better than the ramp's plane. The
+ramp's points are those near the plane, closer to it than to either landing, without a level
+normal and connected to the RANSAC inliers. A landing is *flush* when the ramp's points reach
+the line where the plane meets the landing's level; the edge is then exactly that line (the
+intersection of the two planes, taken where the ramp's centre line crosses it); otherwise the
+edge is the extent of the ramp's points. This is the paper's ``get_horizontal_near/far`` made
+precise: the hull of a sampled incline stops up to one sample short of the crease and the
+normals blur across it, the plane intersection does not.
+
+Sides (lines 6-8, 16). The ramp's points are binned along the slope; each bin's leftmost and
+rightmost point is refined on the full-resolution pixels around it (pixels on the plane and
+closer to it than to a landing), and the two parallel side lines through these extremes (one
+common slope, least squares) give the skew and the width. The corners are the intersections of
+the side lines with the two edges, lifted onto the plane. ``extract_hull`` + ``extract_rectangle``
+are implicit: the extremes of the points along the rectangle's own axes are those of their hull.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+import math
+
+import numpy as np
+
+from perception.ramp import RampDetection, RampParams, verdict
+
+#: Skews of the side edges below this are treated as zero: the plane's gradient is then a more
+#: precise travel direction than a line fit through sampled edges, and the cross slope such a
+#: skew could hide is below tan(theta) sin(2 deg) (< 0.35 deg for theta <= 10 deg, << 1:48).
+SKEW_SNAP_RAD = math.radians(2.0)
+MAX_SKEW_RAD = math.radians(35.0)
+#: A landing's points must lie at least this much farther (median) from the ramp's plane than
+#: twice their spread about the landing's level.
+LANDING_MIN_OFFSET_M = 0.004
+#: Side bins along the slope: about this long, at most MAX_BINS.
+BIN_M, MAX_BINS = 0.15, 10
+#: Fraction of the ramp's points ignored at each end of an extent (a few stray mixed or flying
+#: points; small enough to stay within the last row of cells).
+EXTENT_TRIM = 0.003
+
+
+def _cross(a, b) -> np.ndarray:
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _unit(a) -> np.ndarray:
+    return a / math.sqrt(float(a @ a))
+
+
+def _plane_fit(X: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, float]:
+    """Least-squares plane of (3, k) points: unit normal (up-facing) and offset d (n . x = d)."""
+    c = X.mean(axis=1)
+    D = X - c[:, None]
+    _, V = np.linalg.eigh(D @ D.T)
+    n = V[:, 0]
+    if float(n @ up) < 0:
+        n = -n
+    return n, float(n @ c)
+
+
+def _height_fit(X: np.ndarray, g: np.ndarray, l: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, float]:
+    """Plane of (3, k) points as heights over the plan, ``h = a s + b q + c`` in the frame
+    (g, l, up) (least squares in the height; for inclines under 20 deg the same plane as the
+    orthogonal fit on exact data). Normal equations solved by Cramer's rule: one matrix product
+    instead of an eigen-decomposition's per-call overhead. Returns (unit up-facing normal, d)."""
+    W = np.array([g, l, up]) @ X  # (3, k): s, q, h
+    s_, q_, h_ = W
+    A = np.stack([s_, q_, np.ones_like(s_)])
+    M = A @ A.T
+    r = A @ h_
+    (m00, m01, m02), (_, m11, m12), (_, _, m22) = M.tolist()
+    r0, r1, r2 = r.tolist()
+    det = m00 * (m11 * m22 - m12 * m12) - m01 * (m01 * m22 - m12 * m02) + m02 * (m01 * m12 - m11 * m02)
+    if abs(det) < 1e-12:
+        return _plane_fit(X, up)
+    a = (r0 * (m11 * m22 - m12 * m12) - m01 * (r1 * m22 - m12 * r2) + m02 * (r1 * m12 - m11 * r2)) / det
+    b = (m00 * (r1 * m22 - m12 * r2) - r0 * (m01 * m22 - m12 * m02) + m02 * (m01 * r2 - r1 * m02)) / det
+    c = (m00 * (m11 * r2 - r1 * m12) - m01 * (m01 * r2 - r1 * m02) + r0 * (m01 * m12 - m11 * m02)) / det
+    # h - a s - b q = c  ->  n ~ up - a g - b l
+    nv = up - a * g - b * l
+    k = 1.0 / math.sqrt(float(nv @ nv))
+    return nv * k, c * k
+
+
+@dataclass
+class Plane:
+    n: np.ndarray  # (3,) unit, up-facing
+    d: float  # n . x = d
+    inliers: np.ndarray  # global indices (of the scored subsample)
+    tilt: float
+
+
+@lru_cache(maxsize=16)
+def _border(shape: tuple[int, int]) -> np.ndarray:
+    b = np.zeros(shape, bool)
+    b[0], b[-1], b[:, 0], b[:, -1] = True, True, True, True
+    b = b.reshape(-1)
+    b.setflags(write=False)
+    return b
+
+
+@lru_cache(maxsize=8)
+def _ransac_table(seed: int, iters: int) -> np.ndarray:
+    """(3, iters) uniform fractions in [0, 1) from ``default_rng(seed)``: RANSAC's minimal
+    samples are ``floor(fraction * n)``. A constant table per (seed, iters), so every call is
+    deterministic without a generator's construction cost and without global random state."""
+    t = np.random.default_rng(seed).random((3, iters))
+    t.setflags(write=False)
+    return t
+
+
+class Context:
+    """Per-call state shared by the clusters: thresholds and masks."""
+
+    def __init__(self, prep, params: RampParams):
+        self.prep, self.params = prep, params
+        self.up = prep.up
+        self.up32 = prep.up.astype(np.float32)
+        r = prep.rng
+        self.thr = np.float32(params.dist_thr_m) + np.float32(params.dist_thr_r2) * r * r
+        self.level = prep.nvalid & (prep.cos_up >= np.float32(math.cos(params.incline_min_rad)))
+        self.not_wall = ~(prep.nvalid & (prep.cos_up < np.float32(math.cos(params.incline_max_rad))))
+        self.cand = prep.valid & self.not_wall  # landing candidates: valid, no wall-like normal
+        self.border = _border(prep.shape) if prep.shape is not None else None
+        self.table = _ransac_table(int(params.ransac_seed), int(params.ransac_iters))
+
+
+def extract_inclines(ctx: Context, idx: np.ndarray) -> list[Plane]:
+    """Incline planes of one cluster (line 4): RANSAC, then (``planes_per_cluster`` > 1) again
+    on the largest connected remainder, as PCL users extract several planes in sequence."""
+    p = ctx.params
+    out = []
+    rem = idx
+    for it in range(int(p.planes_per_cluster)):
+        res = _ransac(ctx, rem)
+        if res is None:
+            break
+        pl, n, d = res
+        if pl is not None:
+            out.append(pl)
+        if it + 1 >= p.planes_per_cluster:
+            break
+        prep = ctx.prep
+        X = np.take(prep.P3, rem, axis=1)
+        N = np.take(prep.N3, rem, axis=1)
+        inl = (np.abs(n.astype(np.float32) @ X - np.float32(d)) < ctx.thr[rem]) & (
+            np.abs(n.astype(np.float32) @ N) >= np.float32(math.cos(p.plane_offset_rad)))
+        rest = rem[~inl]
+        if len(rest) < max(p.min_cluster_points, 0.25 * len(rem)):
+            break
+        mask = np.zeros(len(prep.valid), bool)
+        mask[rest] = True
+        lab, nl = prep.components(mask)
+        if nl == 0:
+            break
+        cnt = np.bincount(lab[rest], minlength=nl + 1)
+        cnt[0] = 0
+        k = int(np.argmax(cnt))
+        if cnt[k] < p.min_cluster_points:
+            break
+        rem = rest[lab[rest] == k]
+    return out
+
+
+def _ransac(ctx: Context, idx: np.ndarray):
+    """RANSAC plane of a point set: (Plane, or None when it is not an incline; n; d), or None.
+
+    Works on at most 512 evenly spaced points of the set. Inliers lie within the range-dependent
+    distance threshold and have normals within ``plane_offset_rad`` of the plane's; the best of
+    ``ransac_iters`` hypotheses is kept (and, in the paper's pipeline, refined by least squares
+    on its inliers: PCL's ``setOptimizeCoefficients``). The minimum-inlier and inlier-ratio tests
+    use the subsample, scaled to the whole set.
+    """
+    p, prep = ctx.params, ctx.prep
+    n_all = len(idx)
+    if n_all < max(3, p.min_inliers):
+        return None
+    step = max(1, n_all // 512)
+    sub = idx[::step]
+    X = np.take(prep.P3, sub, axis=1).astype(np.float64)  # (3, k)
+    N = np.take(prep.N3, sub, axis=1).astype(np.float64)
+    thr = ctx.thr[sub].astype(np.float64)
+    k = X.shape[1]
+    cos_off = math.cos(p.plane_offset_rad)
+    tri = (ctx.table * k).astype(np.int64)
+    A, B, C = X[:, tri[0]], X[:, tri[1]], X[:, tri[2]]
+    e1, e2 = B - A, C - A
+    H = np.stack([e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]])
+    hn = np.sqrt((H * H).sum(axis=0))
+    good = hn > 1e-12
+    if not good.any():
+        return None
+    H = H[:, good] / hn[good]
+    H *= np.where(ctx.up @ H < 0, -1.0, 1.0)
+    off = (H * A[:, good]).sum(axis=0)
+    score = ((np.abs(H.T @ X - off[:, None]) < thr) & (np.abs(H.T @ N) >= cos_off)).sum(axis=1)
+    b = int(np.argmax(score))
+    n, d = H[:, b], float(off[b])
+    inl = (np.abs(n @ X - d) < thr) & (np.abs(n @ N) >= cos_off)
+    if p.segmentation == "smoothness":
+        # the paper's PCL pipeline refines the model on its inliers (setOptimizeCoefficients);
+        # the default refits later on the ramp's assigned points instead (build_detection)
+        if inl.sum() < 3:
+            return None
+        n, d = _plane_fit(np.compress(inl, X, axis=1), ctx.up)
+        inl = (np.abs(n @ X - d) < thr) & (np.abs(n @ N) >= cos_off)
+    n_in = int(inl.sum()) * step
+    tilt = math.acos(min(1.0, max(-1.0, float(n @ ctx.up))))
+    if n_in < p.min_inliers or n_in < p.min_inlier_ratio * n_all or not (
+            p.plane_tilt_min_rad <= tilt <= p.plane_tilt_max_rad):
+        return None, n, d
+    return Plane(n, d, sub[inl], tilt), n, d
+
+
+def _med(a: np.ndarray) -> float:
+    """Median (the upper one for even sizes) without np.median's overhead."""
+    k = len(a) // 2
+    return float(np.partition(a, k)[k])
+
+
+def _kth(a: np.ndarray, frac: float, largest: bool) -> float:
+    k = min(int(frac * len(a)), len(a) - 1)
+    if largest:
+        k = len(a) - 1 - k
+    return float(np.partition(a, k)[k])
+
+
+def _kth_index(a: np.ndarray, frac: float, largest: bool) -> int:
+    k = min(int(frac * len(a)), len(a) - 1)
+    if largest:
+        k = len(a) - 1 - k
+    return int(np.argpartition(a, k)[k])
+
+
+def _spacing(prep, idx: list[int], s_all: np.ndarray) -> list[float]:
+    """Sample spacing along the run at points ``idx``: the largest |s| offset to a valid grid
+    neighbour (unorganized clouds: the k-NN linking radius)."""
+    if prep.shape is None:
+        return [float(prep.link) if prep.link else 0.05] * len(idx)
+    h, w = prep.shape
+    i = np.asarray(idx, np.int64)[:, None]
+    nb = np.minimum(np.maximum(i + np.array([[-w, w, -1, 1]]), 0), h * w - 1)
+    off = np.abs(s_all[nb] - s_all[i])
+    return np.where(prep.valid[nb], off, 0.0).max(axis=1).tolist()
+
+
+def _landing(ctx: Context, band: np.ndarray, s_all, h_all, d_all, side: float, h_end: float,
+             tol: float, tan_t: float) -> float | None:
+    """Height of a level landing in ``band`` (beyond one end of the incline), or None.
+
+    Candidates are the band's points without a wall-like normal whose height is within ``tol``
+    of ``h_end``, the plane's height at the incline's end (a flush landing lies there; the floor
+    beside a narrow upper landing, or a lower floor, does not). The outer half of the candidates
+    along the run (farther from the incline) is a landing when it lies at one height
+    (interquartile range under 5 cm) and that level explains it at least twice as well as the
+    ramp's plane does, with a margin of ``LANDING_MIN_OFFSET_M`` (median residuals), or when
+    40 % of its normals are level and its heights do not rise along the run: so a band that is still the ramp (whose rows can share one
+    height exactly) is no landing. Normals are
+    not required: far landings are often too thin in the image for the normal window, and near
+    the crease their normals blend with the ramp's.
+    """
+    sel = np.nonzero(band & ctx.cand & (np.abs(h_all - np.float32(h_end)) < np.float32(tol)))[0]
+    k = len(sel)
+    if k < 12:
+        return None
+    sb = s_all[sel]
+    cut = np.partition(sb, k // 2)[k // 2]
+    outer = sel[sb >= cut] if side < 0 else sel[sb <= cut]
+    hs = np.sort(h_all[outer])
+    m = len(hs)
+    med = float(hs[m // 2])
+    if hs[(3 * m) // 4] - hs[m // 4] > 0.05:  # not one level surface
+        return None
+    # its heights must not rise along the run like the ramp's (rows of a ramp seen head-on
+    # are level lines: a few rows can look like one level)
+    so = s_all[outer].astype(np.float64)
+    ho = h_all[outer].astype(np.float64)
+    so -= so.mean()
+    vs = float(so @ so)
+    rise = abs(float(so @ (ho - ho.mean())) / vs) if vs > 0 else math.inf
+    if rise > 0.5 * tan_t:
+        return None
+    if _med(np.abs(d_all[outer])) <= 2.0 * _med(np.abs(hs - np.float32(med))) + LANDING_MIN_OFFSET_M:
+        # too close to the plane to tell by distance (a sliver of landing in view, or a
+        # shallow ramp): accept when some of it has level normals, which a ramp has not, and
+        # either most of its normals are level or its heights are flat along the run
+        n_lvl = np.count_nonzero(ctx.level[outer])
+        if n_lvl < 6 or (n_lvl < 0.4 * np.count_nonzero(ctx.prep.nvalid[outer]) and rise > 0.15 * tan_t):
+            return None
+    return med
+
+
+def build_detection(ctx: Context, pl: Plane, taken: np.ndarray | None):
+    """Rectangle, edges, slope and verdict of one incline (lines 6-17).
+
+    Returns:
+        (detection or None, indices of the ramp's points, indices kept as side stripes, reason).
+    """
+    p, prep, up = ctx.params, ctx.prep, ctx.up
+    n, dpl = pl.n, pl.d
+    n_up = float(n @ up)
+    g = _unit(-(n - n_up * up))
+    l = _cross(up, g)
+    P3 = prep.P3
+    if p.segmentation == "tilt" and len(pl.inliers) >= 10:
+        # least squares on the RANSAC inliers first (the landing tests compare distances to the
+        # plane; a 3-point hypothesis can be a few tenths of a degree off)
+        n, dpl = _height_fit(np.take(P3, pl.inliers, axis=1).astype(np.float64), g, l, up)
+        n_up = float(n @ up)
+        g = _unit(-(n - n_up * up))
+        l = _cross(up, g)
+    G = np.array([g, l, up, n], dtype=np.float32) @ P3  # (4, M): s, q, h, n.p
+    s_all, q_all, h_all = G[0], G[1], G[2]
+    d_all = G[3] - np.float32(dpl)
+    seed = pl.inliers
+    Gs = np.take(G, seed, axis=1)
+    (s0, q0), (s1, q1) = Gs[:2].min(axis=1).tolist(), Gs[:2].max(axis=1).tolist()
+    n_g = float(n @ g)  # = -sin(tilt)
+    thr = ctx.thr
+    absd = np.abs(d_all)
+    S, F = p.landing_search_m, p.landing_flush_m
+    inq = (q_all >= np.float32(q0)) & (q_all <= np.float32(q1))
+    # a flush landing meets the plane within ~F (+ the normals' blur) of the inliers' ends
+    tan_t = math.tan(pl.tilt)
+    tol = 0.02 + (F + 0.15) * tan_t
+    h_at = lambda s_: (dpl - n_g * s_) / n_up  # noqa: E731  (plane height along g)
+    h_low = _landing(ctx, inq & (s_all < np.float32(s0)) & (s_all >= np.float32(s0 - S)), s_all, h_all, d_all, 1.0,
+                     h_at(s0), tol, tan_t)
+    h_up = _landing(ctx, inq & (s_all > np.float32(s1)) & (s_all <= np.float32(s1 + S)), s_all, h_all, d_all, -1.0,
+                    h_at(s1), tol, tan_t)
+    # Assignment: near the plane, closer to it than to a landing, connected to the inliers;
+    # beyond an end without a landing found, points with a level normal are not the ramp's (they
+    # would spill onto an unseen landing, which is within the threshold of the plane near it).
+    A = prep.valid & (absd < thr)
+    if h_low is None:
+        A &= ~(ctx.level & (s_all < np.float32(s0)))
+    if h_up is None:
+        A &= ~(ctx.level & (s_all > np.float32(s1)))
+    if taken is not None:
+        A &= ~taken
+    if h_low is not None:
+        A &= absd < np.abs(h_all - np.float32(h_low))
+    if h_up is not None:
+        A &= absd < np.abs(h_all - np.float32(h_up))
+    lab, nl = prep.components(A)
+    cnt = np.bincount(lab[seed], minlength=nl + 1)
+    cnt[0] = 0
+    keep = np.nonzero(cnt >= max(3, 0.05 * len(seed)))[0]
+    if len(keep) == 0:
+        return None, seed, seed[:0], "too_small"
+    R = np.nonzero(lab == keep[0])[0] if len(keep) == 1 else np.nonzero(np.isin(lab, keep))[0]
+    if len(R) < max(p.min_inliers, p.min_ramp_points, 3):
+        return None, seed, seed[:0], "too_small"
+    if prep.shape is not None and p.min_ramp_points > p.min_inliers:
+        rr_, cc_ = np.divmod(R, prep.shape[1])
+        if rr_.max() - rr_.min() < 3 or cc_.max() - cc_.min() < 3:
+            return None, seed, seed[:0], "too_small"
+    # The ramp's points; "rel" = away from the landings (where the ramp is told apart reliably).
+    XR = np.take(P3, R, axis=1)
+    GR = np.take(G, R, axis=1)
+    sR, qR, hR = GR[0], GR[1], GR[2]
+    rel = np.ones(len(R), bool)
+    thrR = thr[R]
+    if h_low is not None:
+        rel &= hR - np.float32(h_low) > 2 * thrR
+    if h_up is not None:
+        rel &= np.float32(h_up) - hR > 2 * thrR
+    if np.count_nonzero(rel) < max(20, 0.3 * len(R)):
+        rel[:] = True
+    # Flush transitions (line 9): the ramp's points reach the level's crossing with the plane;
+    # a landing a step above or below the ramp's end is not flush.
+    trim = EXTENT_TRIM
+    kk = min(int(trim * len(sR)), len(sR) - 1)
+    part = np.argpartition(sR, (kk, len(sR) - 1 - kk))
+    k_lo, k_hi = int(part[kk]), int(part[len(sR) - 1 - kk])
+    sR_lo, sR_hi = float(sR[k_lo]), float(sR[k_hi])
+    s_of_h = lambda h: (dpl - n_up * h) / n_g  # noqa: E731  (the plane crosses level h, along g)
+    sp_lo, sp_hi = _spacing(prep, [R[k_lo], R[k_hi]], s_all)  # (the first frame's s: same spacing)
+    low_flush = h_low is not None and abs(sR_lo - s_of_h(h_low)) <= F + sp_lo
+    up_flush = h_up is not None and abs(sR_hi - s_of_h(h_up)) <= F + sp_hi
+    if p.require_landing:
+        if not (low_flush or up_flush):
+            return None, R, R[:0], "no_landing"
+        # an end that is not flush must be unobserved (out of view or range), not a step, a
+        # riser or an obstacle: the paper's ramp runs between landings
+        inR = np.zeros(len(prep.valid), bool)
+        inR[R] = True
+        for flush, lo_, hi_ in ((low_flush, sR_lo - S, sR_lo - 0.05), (up_flush, sR_hi + 0.05, sR_hi + S)):
+            if not flush:
+                beyond = inq & prep.valid & ~inR & (s_all >= np.float32(lo_)) & (s_all <= np.float32(hi_))
+                if np.count_nonzero(beyond) >= 12:
+                    return None, R, R[:0], "blocked_end"
+    # Sides: per-bin extremes refined on full-resolution pixels; the skew of the side lines.
+    Rrel = R[rel]
+    hl, hu = (h_low if h_low is not None else None), (h_up if h_up is not None else None)
+    ext = _side_extremes(ctx, sR[rel], qR[rel], Rrel, g, l, n, dpl, hl, hu)
+    skew = _skew(ext) if ext is not None else 0.0
+    if abs(skew) < SKEW_SNAP_RAD or abs(skew) > MAX_SKEW_RAD:
+        skew = 0.0
+    cs, sn = math.cos(skew), math.sin(skew)
+    t = cs * g + sn * l
+    b = _cross(up, t)
+    if ext is not None and sum(ext[2]) + sum(ext[5]) >= 2:
+        # side positions in the rotated frame: median of the usable extremes
+        q1s = [-sn * s_ + cs * q_ for s_, q_, ok in zip(*ext[:3]) if ok] or \
+              [-sn * s_ + cs * q_ for s_, q_ in zip(*ext[:2])]
+        q2s = [-sn * s_ + cs * q_ for s_, q_, ok in zip(*ext[3:]) if ok] or \
+              [-sn * s_ + cs * q_ for s_, q_ in zip(*ext[3:5])]
+        q_min, q_max = _pymed(q1s), _pymed(q2s)
+    else:
+        qp_ = (-sn * sR + cs * qR)[rel]
+        q_min, q_max = _kth(qp_, trim, False), _kth(qp_, trim, True)
+    width = q_max - q_min
+    qc = 0.5 * (q_min + q_max)
+    n_t, n_b = float(n @ t), float(n @ b)
+    if abs(n_t) < 1e-9:
+        return None, R, R[:0], "degenerate"
+    sp = cs * sR + sn * qR if skew else sR
+    s_lo = (dpl - n_b * qc - n_up * h_low) / n_t if low_flush else _kth(sp, trim, False)
+    s_hi = (dpl - n_b * qc - n_up * h_up) / n_t if up_flush else _kth(sp, trim, True)
+    if s_hi - s_lo < max(p.min_length_m * math.cos(pl.tilt), 1e-3) or width < max(p.min_width_m, 1e-3):
+        return None, R, R[:0], "too_small"
+
+    # the six points of the rectangle (edge centres and corners), lifted onto the plane at once
+    S6 = np.array([s_lo, s_hi, s_lo, s_lo, s_hi, s_hi])
+    Q6 = np.array([qc, qc, q_min, q_max, q_min, q_max])
+    pts = np.stack([S6, Q6, (dpl - n_t * S6 - n_b * Q6) / n_up], axis=1) @ np.array([t, b, up])
+    c_lo, c_hi = pts[0], pts[1]
+    # near = the edge closer to the sensor; left as seen from c_n looking at c_f (+b along +t)
+    if float(c_lo @ c_lo) <= float(c_hi @ c_hi):
+        near, far, fwd, nf, ff = c_lo, c_hi, 1.0, low_flush, up_flush
+        corners = pts[[5, 4, 2, 3]]  # far_left (s_hi, q_max), far_right, near_right (s_lo, q_min), near_left
+    else:
+        near, far, fwd, nf, ff = c_hi, c_lo, -1.0, up_flush, low_flush
+        corners = pts[[2, 3, 5, 4]]  # travelling along -t: left is -b (q_min)
+    vs = far - near
+    if abs(float(vs @ up)) < p.min_rise_m:
+        return None, R, R[:0], "too_small"
+    length = math.sqrt(float(vs @ vs))
+    vs = vs / length
+    vu = float(vs @ up)
+    vh = vs - vu * up
+    hn = math.sqrt(float(vh @ vh))
+    vr = vh / hn
+    # Line 12 as printed is garbled; v_r is the horizontal projection of v_s, and line 13's
+    # theta_s = arccos(v_s . v_r) is the angle between them (atan2 for precision).
+    theta_s = math.atan2(abs(vu), hn)
+    cross = math.atan(abs(n_b) / n_up)
+    ok, reasons = verdict(theta_s, width, cross, p)
+    qp = -sn * sR + cs * qR if skew else qR
+    sw = np.float32(p.stripe_width_m)
+    stripe = (np.abs(qp - np.float32(q_min)) < sw) | (np.abs(qp - np.float32(q_max)) < sw)
+    det = RampDetection._from_detector(
+        corners_cam=corners, normal_cam=n, centroid_cam=XR.mean(axis=1, dtype=np.float64),
+        near_centre_cam=near, far_centre_cam=far, slope_vec_cam=vs, run_vec_cam=vr, slope_rad=theta_s,
+        ascending=vu > 0, cross_slope_rad=cross, width_m=width, length_m=length,
+        traversable=ok, reasons=reasons, start_pose_cam=near - p.start_standoff_m * vr, travel_dir_cam=vr,
+        left_edge_cam=corners[[3, 0]], right_edge_cam=corners[[2, 1]],
+        n_inliers=len(R), profile=p.profile, near_flush=bool(nf), far_flush=bool(ff))
+    if det is None:
+        return None, R, R[:0], "degenerate"
+    return det, R, R[stripe], None
+
+
+def _pymed(v: list[float]) -> float:
+    v = sorted(v)
+    m = len(v)
+    return v[m // 2] if m % 2 else 0.5 * (v[m // 2 - 1] + v[m // 2])
+
+
+def _side_extremes(ctx: Context, s, q, idx, g, l, n, dpl, h_low, h_up):
+    """Per-bin side extremes along the slope: ([s], [q], [usable]) for the min and max sides.
+
+    Bins of about ``BIN_M`` along ``s`` holding >= 3 points; a bin's extreme point is refined on
+    the full-resolution pixels of the 3 x 3 blocks around it (pixels on the plane and closer to
+    it than to a landing), which removes the block quantisation and the bias of blocks that mix
+    the ramp with what lies beyond its edge. An extreme is unusable when its cell lies on the
+    image border (the side is cut by the field of view there, not by the ramp's edge).
+    """
+    m = len(s)
+    if m < 9:
+        return None
+    lo, hi = float(s.min()), float(s.max())
+    nb = int(min(MAX_BINS, max(3, (hi - lo) / BIN_M)))
+    span = max(hi - lo, 1e-9)
+    bi = np.minimum(((s - lo) * np.float32(nb / span)).astype(np.int64), nb - 1)
+    qlo = float(q.min())
+    qspan = float(q.max()) - qlo + 1.0
+    order = np.argsort(bi * qspan + (q - np.float32(qlo)))
+    starts = np.searchsorted(bi[order], np.arange(nb + 1))
+    okb = (starts[1:] - starts[:-1]) >= 3
+    if okb.sum() < 1:
+        return None
+    first = order[starts[:-1][okb]]
+    last = order[starts[1:][okb] - 1]
+    cells = np.concatenate([idx[first], idx[last]])
+    nk = len(first)
+    s_ext = np.concatenate([s[first], s[last]]).astype(np.float64)
+    q_ext = np.concatenate([q[first], q[last]]).astype(np.float64)
+    prep = ctx.prep
+    if prep.has_pixels:
+        qc = 0.5 * (_med(q[first]) + _med(q[last]))
+        thr_c = ctx.thr[cells].astype(np.float64)[:, None]  # the cell's threshold for its pixels
+        sign = np.ones((2 * nk, 1))
+        sign[:nk] = -1.0
+        dots = prep.pixel_dots(cells, np.array([l, n, ctx.up, g]))  # (4, 2 nk, K): q, n.p, h, s
+        dq, dd, dh = dots[0], np.abs(dots[1] - dpl), dots[2]
+        on = dd < thr_c  # NaN (missing pixels) compares False
+        if h_low is not None:
+            on &= dd < np.abs(dh - h_low)
+        if h_up is not None:
+            on &= dd < np.abs(dh - h_up)
+        val = (dq - qc) * sign
+        val = np.where(on & (val > 0), val, -np.inf)
+        j = np.argmax(val, axis=1)
+        rows = np.arange(2 * nk)
+        hit = np.isfinite(val[rows, j])
+        s_ext[hit] = dots[3][rows, j][hit]
+        q_ext[hit] = dq[rows, j][hit]
+    if ctx.border is not None:
+        usable = ~ctx.border[cells]
+    else:
+        usable = np.ones(len(cells), bool)
+    return (s_ext[:nk].tolist(), q_ext[:nk].tolist(), usable[:nk].tolist(),
+            s_ext[nk:].tolist(), q_ext[nk:].tolist(), usable[nk:].tolist())
+
+
+def _skew(ext) -> float:
+    """Common slope angle of the two side lines: the Theil-Sen estimate (median of the slopes
+    between pairs of usable extremes on the same side, pairs at least 0.1 m apart along s),
+    robust to a few wrong extremes; 0 when either side has fewer than 4 usable extremes or spans
+    less than 0.4 m (too little to tell a skew from a wrong extreme). Pure Python: a dozen
+    points a side."""
+    slopes = []
+    for s_, q_, ok in (ext[:3], ext[3:]):
+        pts = [(a, b) for a, b, k in zip(s_, q_, ok) if k]
+        if len(pts) < 4 or max(a for a, _ in pts) - min(a for a, _ in pts) < 0.4:
+            return 0.0
+        for i, (si, qi) in enumerate(pts):
+            for sj, qj in pts[i + 1:]:
+                ds = sj - si
+                if abs(ds) > 0.1:
+                    slopes.append((qj - qi) / ds)
+    if len(slopes) < 3:
+        return 0.0
+    slopes.sort()
+    m = len(slopes)
+    k = slopes[m // 2] if m % 2 else 0.5 * (slopes[m // 2 - 1] + slopes[m // 2])
+    return math.atan(k)
