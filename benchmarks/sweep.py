@@ -205,8 +205,13 @@ def run_sweep(cfg: SweepConfig, out: Path, progress: bool = True) -> pd.DataFram
 
         bar = tqdm(total=total, unit="frame", desc="sweep", file=sys.stderr, disable=None)
 
-    def finish(sid: str, rows: list[dict]) -> None:
-        _write_shard(paths[sid], rows)
+    unsaved: dict[str, list[dict]] = {}  # rows of scenarios whose worker died: retried on resume
+
+    def finish(sid: str, rows: list[dict], save: bool = True) -> None:
+        if save:
+            _write_shard(paths[sid], rows)
+        else:
+            unsaved[sid] = rows
         if bar is not None:
             bar.update(len(rows))
 
@@ -217,10 +222,9 @@ def run_sweep(cfg: SweepConfig, out: Path, progress: bool = True) -> pd.DataFram
             for fut in cf.as_completed(futures):
                 s = futures[fut]
                 try:
-                    sid, rows = fut.result()
-                except Exception as exc:  # the worker process died
-                    sid, rows = s.id, [_error_row(s, i, exc) for i in range(cfg.frames_for(s))]
-                finish(sid, rows)
+                    finish(*fut.result())
+                except Exception as exc:  # the worker process died: report, but do not persist
+                    finish(s.id, [_error_row(s, i, exc) for i in range(cfg.frames_for(s))], save=False)
     else:
         for s in todo:
             finish(*_task((s, cfg)))
@@ -228,7 +232,7 @@ def run_sweep(cfg: SweepConfig, out: Path, progress: bool = True) -> pd.DataFram
         bar.close()
     frames = []
     for s in cfg.scenarios:
-        df = pd.read_parquet(paths[s.id])
+        df = pd.DataFrame(unsaved[s.id]) if s.id in unsaved else pd.read_parquet(paths[s.id])
         for k, v in _scenario_columns(s).items():
             df[k] = v
         frames.append(df)

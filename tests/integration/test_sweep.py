@@ -72,7 +72,6 @@ def test_interrupted_sweep_resumes_to_identical_results(tmp_path):
     proc.wait()
     done = len(list(shards.glob("*.parquet")))
     assert 1 <= done < len(IDS), "the kill should land mid-sweep"
-    assert not list(shards.glob("*.tmp")) or True  # a torn temporary file is ignored and rewritten
     assert subprocess.run(cmd, cwd=REPO, env=env, capture_output=True).returncode == 0
     assert main(["table1", "--catalogue", str(cat), "--frames-scale", "1", "--workers", "1", "--no-progress",
                  "--out", str(tmp_path / "clean")]) == 0
@@ -112,15 +111,18 @@ def test_a_raising_scenario_becomes_error_rows(tmp_path, monkeypatch):
 
 
 def test_gate_fails_a_degraded_detector_and_passes_the_same_one(tmp_path):
-    cat = _yaml(tmp_path, frames=4)
-    common = ["table1", "--catalogue", str(cat), "--frames-scale", "1", "--workers", "2", "--no-progress"]
+    from perception.ramp import RampParams
+
+    common = ["table1", "--catalogue", "table1", "--workers", "2", "--no-progress"]  # quick frame counts
     assert main(common + ["--out", str(tmp_path / "base")]) == 0
     base = tmp_path / "baseline.json"
     assert main(["gate", "--baseline", str(base), "--candidate", str(tmp_path / "base"), "--write-baseline"]) == 0
     assert main(["gate", "--baseline", str(base), "--candidate", str(tmp_path / "base")]) == 0
-    # A tenfold smaller inlier (plane distance) threshold.
-    assert main(common + ["--out", str(tmp_path / "degraded"), "--set", "dist_thr_m=0.001",
-                          "--set", "dist_thr_r2=0.0003"]) == 0
+    # Tenfold smaller inlier thresholds: the plane distance and the normal offset of RANSAC inliers.
+    d = RampParams.default()
+    degraded = [f"dist_thr_m={d.dist_thr_m / 10}", f"dist_thr_r2={d.dist_thr_r2 / 10}",
+                f"plane_offset_rad={d.plane_offset_rad / 10}"]
+    assert main(common + ["--out", str(tmp_path / "degraded")] + [x for kv in degraded for x in ("--set", kv)]) == 0
     assert main(["gate", "--baseline", str(base), "--candidate", str(tmp_path / "degraded")]) == 1
 
 
