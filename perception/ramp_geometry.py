@@ -70,20 +70,24 @@ def _plane_fit(X: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, float]:
     return n, float(n @ c)
 
 
-def _height_fit(X: np.ndarray, g: np.ndarray, l: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, float]:
+def _height_fit(X: np.ndarray, g: np.ndarray, l: np.ndarray, up: np.ndarray,
+                wt: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """Plane of (3, k) points as heights over the plan, ``h = a s + b q + c`` in the frame
-    (g, l, up) (least squares in the height; for inclines under 20 deg the same plane as the
-    orthogonal fit on exact data). Normal equations solved by Cramer's rule: one matrix product
-    instead of an eigen-decomposition's per-call overhead. Returns (unit up-facing normal, d)."""
+    (g, l, up): weighted least squares in the height (weights ``wt``, e.g. 1 / sigma^2 of the
+    depth noise, so that far, noisy points do not tilt the plane); for inclines under 20 deg the
+    same plane as the orthogonal fit on exact data. Normal equations solved by Cramer's rule:
+    one matrix product instead of an eigen-decomposition's per-call overhead. Returns (unit
+    up-facing normal, d)."""
     W = np.array([g, l, up]) @ X  # (3, k): s, q, h
     s_, q_, h_ = W
     A = np.stack([s_, q_, np.ones_like(s_)])
-    M = A @ A.T
-    r = A @ h_
+    Aw = A * wt if wt is not None else A
+    M = Aw @ A.T
+    r = Aw @ h_
     (m00, m01, m02), (_, m11, m12), (_, _, m22) = M.tolist()
     r0, r1, r2 = r.tolist()
     det = m00 * (m11 * m22 - m12 * m12) - m01 * (m01 * m22 - m12 * m02) + m02 * (m01 * m12 - m11 * m02)
-    if abs(det) < 1e-12:
+    if abs(det) < 1e-12 * max(1.0, abs(m00 * m11 * m22)):
         return _plane_fit(X, up)
     a = (r0 * (m11 * m22 - m12 * m12) - m01 * (r1 * m22 - m12 * r2) + m02 * (r1 * m12 - m11 * r2)) / det
     b = (m00 * (r1 * m22 - m12 * r2) - r0 * (m01 * m22 - m12 * m02) + m02 * (m01 * r2 - r1 * m02)) / det
@@ -257,7 +261,7 @@ def _spacing(prep, idx: list[int], s_all: np.ndarray) -> list[float]:
 
 
 def _landing(ctx: Context, band: np.ndarray, s_all, h_all, d_all, side: float, h_end: float,
-             tol: float, tan_t: float) -> float | None:
+             tol: float, tan_t: float, n_ramp: np.ndarray) -> float | None:
     """Height of a level landing in ``band`` (beyond one end of the incline), or None.
 
     Candidates are the band's points without a wall-like normal whose height is within ``tol``
@@ -299,6 +303,15 @@ def _landing(ctx: Context, band: np.ndarray, s_all, h_all, d_all, side: float, h
         n_lvl = np.count_nonzero(ctx.level[outer])
         if n_lvl < 6 or (n_lvl < 0.4 * np.count_nonzero(ctx.prep.nvalid[outer]) and rise > 0.15 * tan_t):
             return None
+    # A ramp meets its landing at a crease: the landing's own level normals must not lie as
+    # close to the ramp's normal as to up (a floor tilted against the given up vector, with a
+    # noise patch on it, is no ramp).
+    lv = outer[ctx.level[outer]]
+    if len(lv) >= 6:
+        m = np.take(ctx.prep.N3, lv, axis=1).mean(axis=1, dtype=np.float64)
+        m /= math.sqrt(float(m @ m))
+        if float(m @ n_ramp) >= float(m @ ctx.up):
+            return None
     return med
 
 
@@ -317,8 +330,12 @@ def build_detection(ctx: Context, pl: Plane, taken: np.ndarray | None):
     if p.segmentation == "tilt" and len(pl.inliers) >= 10:
         # least squares on the RANSAC inliers first (the landing tests compare distances to the
         # plane; a 3-point hypothesis can be a few tenths of a degree off)
-        n, dpl = _height_fit(np.take(P3, pl.inliers, axis=1).astype(np.float64), g, l, up)
+        wt = 1.0 / ctx.thr[pl.inliers].astype(np.float64) ** 2
+        n, dpl = _height_fit(np.take(P3, pl.inliers, axis=1).astype(np.float64), g, l, up, wt / wt.mean())
         n_up = float(n @ up)
+        if not math.cos(p.plane_tilt_max_rad) <= n_up <= math.cos(p.plane_tilt_min_rad):
+            return None, pl.inliers, pl.inliers[:0], "not_incline"
+        pl = Plane(n, dpl, pl.inliers, math.acos(min(1.0, n_up)))
         g = _unit(-(n - n_up * up))
         l = _cross(up, g)
     G = np.array([g, l, up, n], dtype=np.float32) @ P3  # (4, M): s, q, h, n.p
@@ -337,9 +354,9 @@ def build_detection(ctx: Context, pl: Plane, taken: np.ndarray | None):
     tol = 0.02 + (F + 0.15) * tan_t
     h_at = lambda s_: (dpl - n_g * s_) / n_up  # noqa: E731  (plane height along g)
     h_low = _landing(ctx, inq & (s_all < np.float32(s0)) & (s_all >= np.float32(s0 - S)), s_all, h_all, d_all, 1.0,
-                     h_at(s0), tol, tan_t)
+                     h_at(s0), tol, tan_t, n)
     h_up = _landing(ctx, inq & (s_all > np.float32(s1)) & (s_all <= np.float32(s1 + S)), s_all, h_all, d_all, -1.0,
-                    h_at(s1), tol, tan_t)
+                    h_at(s1), tol, tan_t, n)
     # Assignment: near the plane, closer to it than to a landing, connected to the inliers;
     # beyond an end without a landing found, points with a level normal are not the ramp's (they
     # would spill onto an unseen landing, which is within the threshold of the plane near it).
