@@ -97,6 +97,9 @@ class RampParams:
         min_rise_m: smallest height change between the incline's edges. ADA 2010 303.4 asks for
             a ramp above 13 mm; 40 mm rejects the 1-3 deg, 2.5-3.5 cm patches of Kinect v2 depth
             distortion on a flat floor (measured on ../shared/realdata/stairs_kinect2_zhao).
+        min_flush_landings: with ``require_landing``, how many ends must show a flush landing
+            (0: an incline whose both ends are out of view or range is reported too; long outdoor
+            ramps seen from close by have neither landing in view).
         require_landing: report only inclines with at least one flush level landing (the
             paper's model: h_n and h_f are flush transitions to landings).
         landing_search_m: depth of the band searched for a landing beyond each end.
@@ -139,6 +142,7 @@ class RampParams:
     min_rise_m: float = 0.04
     min_ramp_points: int = 40
     require_landing: bool = True
+    min_flush_landings: int = 1
     landing_search_m: float = 0.8
     landing_flush_m: float = 0.15
     theta_max_rad: float = math.radians(7.13)
@@ -182,8 +186,9 @@ class RampParams:
     @classmethod
     def default(cls) -> "RampParams":
         """Corrected values: incline-tilt clustering (separates flush ramps of 2-10 deg from the
-        floor), plane offset 3 deg, a flush landing and a minimum size required, ADA 2010 profile."""
-        return cls(plane_offset_rad=math.radians(3.0))
+        floor), plane offset 3 deg, ends flush or out of view (no flush landing needed when
+        neither end is observed: long ramps seen from close by), a minimum size, ADA 2010 profile."""
+        return cls(plane_offset_rad=math.radians(3.0), min_flush_landings=0)
 
     def block_for(self, width: int) -> int:
         """Block size in pixels for an image ``width`` pixels wide."""

@@ -408,7 +408,7 @@ def build_detection(ctx: Context, pl: Plane, taken: np.ndarray | None):
     low_flush = h_low is not None and abs(sR_lo - s_of_h(h_low)) <= F + sp_lo
     up_flush = h_up is not None and abs(sR_hi - s_of_h(h_up)) <= F + sp_hi
     if p.require_landing:
-        if not (low_flush or up_flush):
+        if int(low_flush) + int(up_flush) < p.min_flush_landings:
             return None, R, R[:0], "no_landing"
         # an end that is not flush must be unobserved (out of view or range), not a step, a
         # riser or an obstacle: the paper's ramp runs between landings
