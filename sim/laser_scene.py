@@ -325,14 +325,7 @@ def build_laser_scene(rig: LaserRig, T_world_base: np.ndarray | None = None, *, 
     if lighting not in props.LIGHTING:
         raise WheelsimError(f"build_laser_scene: unknown lighting {lighting!r}; expected one of {', '.join(props.LIGHTING)}")
     T_wb = np.eye(4) if T_world_base is None else np.asarray(T_world_base, dtype=np.float64)
-    spec = mujoco.MjSpec()
-    spec.modelname = name
-    spec.visual.quality.offsamples = 0
-    spec.visual.global_.offwidth = max(640, rig.intrinsics.width)
-    spec.visual.global_.offheight = max(480, rig.intrinsics.height)
-    spec.visual.map.znear = 0.01
-    spec.visual.map.zfar = 60.0
-    spec.stat.extent = 5.0
+    spec = props.new_spec(name, rig.intrinsics.width, rig.intrinsics.height, extent=5.0)
     if floor:
         props.add_floor(spec, floor_rgb)
     props.apply_lighting(spec, lighting)

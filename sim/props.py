@@ -497,6 +497,20 @@ LIGHTING = {
 }
 
 
+def new_spec(name: str, width: int, height: int, extent: float = 10.0) -> mujoco.MjSpec:
+    """An empty scene spec set up for fast off-screen sensor rendering: no multisampling, an
+    off-screen buffer of at least ``width`` x ``height``, a 1 cm near plane and a 60 x ``extent`` far one."""
+    spec = mujoco.MjSpec()
+    spec.modelname = name
+    spec.visual.quality.offsamples = 0
+    spec.visual.global_.offwidth = max(640, width)
+    spec.visual.global_.offheight = max(480, height)
+    spec.visual.map.znear = 0.01
+    spec.visual.map.zfar = 60.0
+    spec.stat.extent = extent
+    return spec
+
+
 def add_floor(spec: mujoco.MjSpec, rgb, size: float = 30.0) -> None:
     mat = _material(spec, "mat_floor", rgb, specular=0.05)
     _terrain_geom(spec.worldbody, "floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[size, size, 0.1], material=mat)

@@ -102,18 +102,11 @@ def build_scene(scenario: Scenario, rng: np.random.Generator | None = None) -> S
     """
     if rng is None:
         rng = np.random.default_rng(np.random.SeedSequence([scenario.seed, 0xC0FFEE]))
-    spec = mujoco.MjSpec()
-    spec.modelname = scenario.id
+    spec = props.new_spec(scenario.id, scenario.sensor.width, scenario.sensor.height)
     spec.option.timestep = 0.002
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = 10
-    spec.visual.quality.offsamples = 0
-    spec.visual.global_.offwidth = max(640, scenario.sensor.width)
-    spec.visual.global_.offheight = max(480, scenario.sensor.height)
-    spec.visual.map.znear = 0.01
-    spec.visual.map.zfar = 60.0
-    spec.stat.extent = 10.0
     props.add_floor(spec, scenario.floor_colour)
     props.apply_lighting(spec, scenario.lighting)
 
