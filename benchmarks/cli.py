@@ -4,7 +4,7 @@ Each sub-command lives in its own module under ``benchmarks/commands/`` and expo
 ``register(subparsers) -> None``; the parser it adds sets ``func=callable(args) -> int``.
 Modules are discovered automatically, so adding a command never edits this file.
 
-User mistakes raise :class:`sim.errors.WheelsimError`; they are printed as one line and the
+User mistakes raise :class:`core.errors.WheelsimError`; they are printed as one line and the
 process exits with code 2.
 """
 
@@ -16,7 +16,7 @@ import os
 import pkgutil
 import sys
 
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -21,7 +21,7 @@ import pandas as pd
 from scipy.stats import binomtest
 
 from benchmarks.report import wilson
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 KEY = ["scenario_id", "frame_index"]
 

@@ -26,18 +26,17 @@ from pathlib import Path
 import sys
 import time
 import traceback
-import zlib
 
 import numpy as np
 import pandas as pd
 
 from benchmarks.scoring import ScoringRules, score_frame
+from core.seeding import frame_seed, noise_bank_seed
 from scenarios.model import Scenario
 
 FRAME_RATE_HZ = 30.0
 #: Wall-clock columns: kept out of records.parquet (which must be identical across runs).
 TIMING_COLUMNS = ("t_render_s", "t_noise_s", "t_detect_s", "t_score_s")
-NOISE_BANK_KEY = 2**31
 
 
 @dataclass(frozen=True)
@@ -66,10 +65,6 @@ class SweepConfig:
 
         base = RampParams.paper() if self.detector == "paper" else RampParams.default()
         return base.with_(**dict(self.overrides)) if self.overrides else base
-
-
-def frame_seed(run_seed: int, scenario_id: str, frame_index: int) -> np.random.SeedSequence:
-    return np.random.SeedSequence([run_seed, zlib.crc32(scenario_id.encode()), frame_index])
 
 
 def rerun_path(cfg: SweepConfig, s: Scenario) -> Path | None:
@@ -113,7 +108,7 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False) -> tu
         noise = None
         if cfg.noise and s.sensor.noise:
             noise = DepthNoise(intr, params_for_condition(s.condition),
-                               np.random.SeedSequence([cfg.run_seed, zlib.crc32(s.id.encode()), NOISE_BANK_KEY]))
+                               noise_bank_seed(cfg.run_seed, s.id))
         renderer = Renderer(scene.model, intr.width, intr.height)
         model_hash = scene.model_hash()
         recorder = None

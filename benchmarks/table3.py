@@ -45,7 +45,7 @@ from perception.laser_measure import (LinearLaserModel, ObstacleParams, StairPar
                                       measure_obstacles, measure_obstacles_linear, measure_stairs,
                                       measure_stairs_linear)
 from perception.laser_stripe import GREEN_532, STAIR_532, StripeParams, extract_stripe
-from sim.frame import invert_transform, transform_points
+from core.frame import invert_transform, transform_points
 
 #: The paper's values (seed 001, Tables 3 and 4). Units as printed.
 PAPER = {

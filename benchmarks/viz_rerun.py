@@ -411,7 +411,7 @@ def chair_footprint(scene) -> np.ndarray:
     """(4, 2) xy corners of the chair's footprint in its base frame: the bounding box of its
     collision geoms' (group 3) bounding boxes, at the current pose (conservative: a few cm larger
     than models/wheelchair/README.md's collision footprint, x -0.427..0.55, y +-0.333)."""
-    from sim.frame import invert_transform
+    from core.frame import invert_transform
 
     m, d = scene.model, scene.data
     chair = np.array(sorted(_body_subtree(m, scene.chair_body)))
@@ -439,7 +439,7 @@ def log_static_scene(rec: rr.RecordingStream, scene) -> dict[int, str]:
     footprint (base frame), truth ramps. Returns {body id: entity} of the moving props."""
     import mujoco
 
-    from sim.frame import invert_transform
+    from core.frame import invert_transform
 
     m, d = scene.model, scene.data
     rr.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True, recording=rec)
@@ -508,12 +508,12 @@ def ramp_inlier_mask(points_cam: np.ndarray, detections, tol_m: float = 0.03) ->
 
 def log_cloud(rec: rr.RecordingStream, frame, detections, stride: int, inlier_tol_m: float = 0.03) -> int:
     """Log ``frame``'s cloud on a ``stride`` pixel grid at :data:`POINTS`; returns the point count."""
-    from sim.frame import depth_to_points
+    from core.frame import depth_to_points
 
     depth = frame.depth[::stride, ::stride] if stride > 1 else frame.depth
     intr = frame.intrinsics
     if stride > 1:
-        from sim.frame import CameraIntrinsics
+        from core.frame import CameraIntrinsics
 
         intr = CameraIntrinsics(depth.shape[1], depth.shape[0], intr.fx / stride, intr.fy / stride,
                                 intr.cx / stride, intr.cy / stride)
@@ -779,7 +779,7 @@ class RecorderOptions:
         """Options from ``$WHEELSIM_RERUN_OPTIONS`` (or ``text``): comma-separated ``name=value``,
         e.g. ``cloud_stride=1,depth_stride=1,jpeg_quality=90,clean_depth=1``. The sweep creates
         its recorders without options, so this is how a user asks for full resolution."""
-        from sim.errors import WheelsimError
+        from core.errors import WheelsimError
 
         text = os.environ.get(OPTIONS_ENV, "") if text is None else text
         kw: dict = {}
@@ -955,7 +955,7 @@ def rerun_cli() -> str:
         return str(cand)
     found = shutil.which("rerun")
     if not found:
-        from sim.errors import WheelsimError
+        from core.errors import WheelsimError
 
         raise WheelsimError("the `rerun` command (from rerun-sdk) was not found next to Python or on PATH")
     return found
@@ -976,7 +976,7 @@ def merge_recordings(paths, out) -> Path:
     Raises:
         WheelsimError: when the merge fails or the merged file does not read back as expected.
     """
-    from sim.errors import WheelsimError
+    from core.errors import WheelsimError
 
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)

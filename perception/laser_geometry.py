@@ -27,8 +27,8 @@ import cv2
 import numpy as np
 
 from perception.laser_stripe import StripeProfile
-from sim.errors import WheelsimError
-from sim.frame import CameraIntrinsics
+from core.errors import WheelsimError
+from core.frame import CameraIntrinsics
 
 __all__ = [
     "Plane", "LaserPoints", "TargetView", "PlaneCalibration", "pixel_rays", "triangulate", "fit_plane",

@@ -41,7 +41,7 @@ import numpy as np
 
 from perception.laser_geometry import LaserPoints
 from perception.laser_stripe import StripeProfile
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 __all__ = [
     "ObstacleParams", "Obstacle", "ObstacleMeasurement", "measure_obstacles", "StairParams", "StairStep",

@@ -48,7 +48,7 @@ The red preset (:data:`RED_650`) uses the R channel and a hue band that wraps ro
 
 Degenerate input never raises: the result has ``ok == False`` and a ``reason``
 (``"no_stripe"``, ``"saturated_image"``, ``"uniform_image"``). Wrong shapes or types raise
-:class:`sim.errors.WheelsimError`.
+:class:`core.errors.WheelsimError`.
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ from typing import Literal
 import cv2
 import numpy as np
 
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 __all__ = ["StripeParams", "StripeProfile", "GREEN_532", "STAIR_532", "RED_650", "extract_stripe", "excess_hsv", "rgb_to_hsv_cv"]
 

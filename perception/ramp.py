@@ -21,7 +21,7 @@ Pipeline (``docs/ramp_detector.md`` gives the details, the paper's formulas and 
    except their inflated side-edge stripes.
 
 All outputs are in the frame of the input points (the camera optical frame for a
-:class:`sim.frame.Frame`: x right, y down, z forward), metres and radians.
+:class:`core.frame.Frame`: x right, y down, z forward), metres and radians.
 
 The detector is a pure function: no file I/O, printing, rendering or global state. Its RANSAC
 draws from ``numpy.random.default_rng(params.ransac_seed)`` created inside each call, so the
@@ -36,16 +36,11 @@ import time
 
 import numpy as np
 
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
+from core.traversability import PROFILES as TRAV_PROFILES, traversability
 
-PROFILES = ("paper", "ada2010")
+PROFILES = tuple(TRAV_PROFILES)
 SEGMENTATIONS = ("tilt", "smoothness")
-
-#: ADA 2010 Standards for Accessible Design: 405.2 running slope 1:12, 405.3 cross slope 1:48,
-#: 405.5 clear width 36 in.
-ADA_MAX_SLOPE_RAD = math.atan(1.0 / 12.0)
-ADA_MAX_CROSS_SLOPE_RAD = math.atan(1.0 / 48.0)
-ADA_MIN_WIDTH_M = 36 * 0.0254
 
 
 @dataclass(frozen=True)
@@ -379,30 +374,20 @@ class RampDetectionResult:
 def verdict(slope: float, width: float, cross_slope: float, params: RampParams) -> tuple[bool, tuple[str, ...]]:
     """Traversability under ``params.profile`` and the reasons when not traversable.
 
-    ``paper``: theta_s < theta_max and w > w_min (Algorithm 1 line 13, strict); the paper has no
-    cross-slope limit. ``ada2010``: running slope <= 1:12, cross slope <= 1:48, width >= 36 in.
+    The one rule of :mod:`core.traversability`; the ``paper`` profile takes its limits from
+    ``params.theta_max_rad`` / ``params.w_min_m`` (Algorithm 1 line 13, strict).
     """
-    reasons = []
+    prof = TRAV_PROFILES[params.profile]
     if params.profile == "paper":
-        if not slope < params.theta_max_rad:
-            reasons.append("too_steep")
-        if not width > params.w_min_m:
-            reasons.append("too_narrow")
-    else:
-        if slope > ADA_MAX_SLOPE_RAD:
-            reasons.append("too_steep")
-        if width < ADA_MIN_WIDTH_M:
-            reasons.append("too_narrow")
-        if cross_slope > ADA_MAX_CROSS_SLOPE_RAD:
-            reasons.append("cross_slope")
-    return (not reasons), tuple(reasons)
+        prof = prof.with_limits(params.theta_max_rad, params.w_min_m)
+    return traversability(slope, width, cross_slope, prof)
 
 
 def detect_ramps(frame_or_points, params: RampParams | None = None, up_cam=None) -> RampDetectionResult:
     """Detect inclines in one frame or point cloud (Algorithm 1).
 
     Args:
-        frame_or_points: a :class:`sim.frame.Frame` (its depth image and intrinsics, and its
+        frame_or_points: a :class:`core.frame.Frame` (its depth image and intrinsics, and its
             ``up_cam`` unless ``up_cam`` is given), an organized (H, W, 3) array or an unorganized
             (N, 3) array of points in metres (NaN or all-zero rows are missing points).
         params: detector parameters (default: :meth:`RampParams.default`).

@@ -44,7 +44,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from perception.ramp import RampDetectionResult, RampParams
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 MIN_POINTS = 30  # fewer usable downsampled points than this: "too_few_points"
 _K3 = np.ones((3, 3), np.uint8)
@@ -204,7 +204,7 @@ def _unit_up(up, source: str) -> np.ndarray:
 
 def prepare(obj, params: RampParams, up_cam) -> Prepared:
     """Pre-process a Frame or an array into a :class:`Prepared` (raises only for wrong types)."""
-    from sim.frame import Frame
+    from core.frame import Frame
 
     t0 = time.perf_counter()
     if isinstance(obj, Frame):
@@ -223,7 +223,7 @@ def prepare(obj, params: RampParams, up_cam) -> Prepared:
             prep = Prepared(reason="bad_shape", up=up)
     else:
         raise WheelsimError(
-            f"detect_ramps: expected a sim.frame.Frame or a numpy array (H, W, 3) or (N, 3), got {type(obj).__name__}")
+            f"detect_ramps: expected a core.frame.Frame or a numpy array (H, W, 3) or (N, 3), got {type(obj).__name__}")
     prep.t_prep = time.perf_counter() - t0 - prep.t_normals
     return prep
 

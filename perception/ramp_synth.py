@@ -26,13 +26,15 @@ import math
 
 import numpy as np
 
-from sim.frame import CameraIntrinsics, Frame
+from core.frame import CameraIntrinsics, Frame
+from core.robot import WHEELCHAIR_DIMS
+from core.traversability import PROFILES as TRAV_PROFILES
 
 #: Per-pixel labels of a synthetic frame.
 LABEL_NONE, LABEL_FLOOR, LABEL_RAMP, LABEL_RAMP_SIDE, LABEL_LANDING, LABEL_LANDING_SIDE, LABEL_OTHER = (
     -1, 0, 1, 2, 3, 4, 5)
 
-FOOTREST_TIP_X = 0.55
+FOOTREST_TIP_X = WHEELCHAIR_DIMS.front_x_m
 
 
 @dataclass(frozen=True)
@@ -333,8 +335,8 @@ def corners_visible(sf: SynthFrame, margin_px: float = 10.0, max_range: float = 
 
 
 #: Verdict thresholds of the two profiles; test cases keep clear of them by these margins.
-_SLOPE_LIMITS_DEG = (math.degrees(math.atan(1 / 12)), 7.13)
-_WIDTH_LIMITS_M = (0.9144, 0.915)
+_SLOPE_LIMITS_DEG = tuple(math.degrees(p.max_slope_rad) for p in TRAV_PROFILES.values())
+_WIDTH_LIMITS_M = tuple(p.min_width_m for p in TRAV_PROFILES.values())
 
 
 def sample_case(rng: np.random.Generator, noise: bool = False, slope_range=(2.0, 10.0), width_range=(0.8, 2.0),

@@ -2,7 +2,7 @@
 
 Scenarios are written in YAML with degrees (the edge); every angle is converted to radians by
 the ``*_rad`` properties, which is what the rest of wheelsim reads. Validation errors are turned
-into :class:`sim.errors.WheelsimError` naming the file, the field and what was expected.
+into :class:`core.errors.WheelsimError` naming the file, the field and what was expected.
 
 Viewpoint definition (what Table I's columns mean)
 --------------------------------------------------
@@ -26,7 +26,7 @@ from typing import Annotated, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 Conditions = Literal["indoor", "outdoor_evening", "outdoor_noon", "snow_noon"]
 Lighting = Literal["bright_indoor", "dark_indoor", "outdoor_day", "outdoor_evening"]

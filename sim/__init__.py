@@ -1,15 +1,11 @@
 """wheelsim.sim: scene composition, rendering, sensor models, ground truth, mecanum drive.
 
-Public names are re-exported lazily (PEP 562) so that ``import sim.errors`` stays light and the
-scenario/scene modules can import each other's types without cycles.
+Public names are re-exported lazily (PEP 562) so that importing one module stays light.
 """
 
 from importlib import import_module
 
 _EXPORTS = {
-    "WheelsimError": "sim.errors",
-    "CameraIntrinsics": "sim.frame", "Frame": "sim.frame", "depth_to_points": "sim.frame",
-    "invert_transform": "sim.frame", "transform_points": "sim.frame",
     "Scene": "sim.scene", "build_scene": "sim.scene", "place_chair": "sim.scene", "viewpoint_pose": "sim.scene",
     "Renderer": "sim.render",
     "DepthNoise": "sim.sensors", "DepthNoiseParams": "sim.sensors", "params_for_condition": "sim.sensors",

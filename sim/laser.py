@@ -46,8 +46,8 @@ from typing import Protocol, Sequence
 
 import numpy as np
 
-from sim.errors import WheelsimError
-from sim.frame import CameraIntrinsics, depth_to_points, invert_transform
+from core.errors import WheelsimError
+from core.frame import CameraIntrinsics, depth_to_points, invert_transform
 
 __all__ = [
     "LaserEmitter", "LaserCamera", "LaserImage", "LaserTruth", "EmitterOcclusion", "RaycastOcclusion",

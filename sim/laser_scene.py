@@ -25,8 +25,8 @@ import numpy as np
 
 from scenarios.model import ObstacleSpec, StairsSpec
 from sim import props
-from sim.errors import WheelsimError
-from sim.frame import R_MJCAM_OPTICAL, CameraIntrinsics
+from core.errors import WheelsimError
+from core.frame import R_MJCAM_OPTICAL, CameraIntrinsics
 from sim.laser import (AMBIENT_REFERENCE_LUX, LaserCamera, LaserEmitter, LaserImage, LaserTruth, RaycastOcclusion,
                        composite_laser, laser_truth)
 
@@ -381,7 +381,7 @@ class LaserCapture:
 
     @property
     def T_base_cam(self) -> np.ndarray:
-        from sim.frame import invert_transform
+        from core.frame import invert_transform
 
         return invert_transform(self.T_world_base) @ self.T_world_cam
 

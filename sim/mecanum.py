@@ -1,13 +1,13 @@
 """Closed-loop mecanum drive of the simulated robots (models/wheelchair, models/mecanum_robot).
 
-A commanded body twist goes through the inverse kinematics of planner/kinematics.py (eq. 16) to
+A commanded body twist goes through the inverse kinematics of core/kinematics.py (eq. 16) to
 four wheel speeds, which the hub velocity actuators (``<prefix>{fl,fr,rl,rr}_drive``) servo; the
 rollers are passive hinges, so the twist the robot achieves comes out of the contact physics and
 is measured here, never assumed.
 
 Frames: body twists are in the base frame (x forward, y left, z up; REP-103), measured at the
 base origin (on the ground between the wheels); planar poses are world x, y and the yaw of base x.
-Wheel order: planner.kinematics.WHEEL_ORDER (FL, FR, RL, RR), positive = rolling forward.
+Wheel order: core.kinematics.WHEEL_ORDER (FL, FR, RL, RR), positive = rolling forward.
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ from typing import Iterable
 import mujoco
 import numpy as np
 
-from planner.kinematics import WHEEL_ORDER, BodyTwist, MecanumGeometry, Pose2D, forward_kinematics, inverse_kinematics
-from sim.errors import WheelsimError
+from core.kinematics import WHEEL_ORDER, BodyTwist, MecanumGeometry, Pose2D, forward_kinematics, inverse_kinematics
+from core.errors import WheelsimError
 
 
 def _yaw_from_quat(q: np.ndarray) -> float:
@@ -131,7 +131,7 @@ class MecanumDrive:
             nid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, prefix + "wheel_radius")
             if nid < 0:
                 raise WheelsimError(f"MecanumDrive: no numeric {prefix + 'wheel_radius'!r} in the model; "
-                                    "pass geometry= (e.g. planner.kinematics.WHEELCHAIR)")
+                                    "pass geometry= (e.g. core.robot.WHEELCHAIR)")
             radius = float(model.numeric_data[model.numeric_adr[nid]])
             hub = np.array([model.body_pos[b] for b in wheel_bodies])
             geometry = MecanumGeometry(radius, float(np.mean(np.abs(hub[:, 0]))), float(np.mean(np.abs(hub[:, 1]))))

@@ -18,33 +18,12 @@ import math
 import mujoco
 import numpy as np
 
+from core.traversability import PROFILES, traversability
 from scenarios.model import ObstacleSpec, RampSpec, StairsSpec
 
 TERRAIN_GROUP = 1
 #: geomgroup mask for mj_ray that sees terrain and props (groups 0 and 1) but not robots.
 TERRAIN_GROUPS = np.array([1, 1, 0, 0, 0, 0], dtype=np.uint8)
-
-#: Traversability profiles: max running slope, min clear width, max cross slope (radians, metres).
-PROFILES = {
-    # The first paper (Sec. III-C): 1:8 = 7.13 deg running slope and 36 in = 0.915 m width.
-    "paper": {"max_slope": math.radians(7.13), "min_width": 0.915, "max_cross_slope": math.inf},
-    # ADA 2010 Standards 405.2 (1:12), 405.3 (cross slope 1:48), 405.5 (36 in clear width).
-    "ada2010": {"max_slope": math.atan(1 / 12), "min_width": 0.9144, "max_cross_slope": math.atan(1 / 48)},
-}
-
-
-def traversability(slope: float, width: float, cross_slope: float, profile: str) -> tuple[bool, tuple[str, ...]]:
-    """Verdict and reasons ("too_steep", "too_narrow", "cross_slope") under a named profile."""
-    p = PROFILES[profile]
-    reasons = []
-    if abs(slope) > p["max_slope"]:
-        reasons.append("too_steep")
-    if width < p["min_width"]:
-        reasons.append("too_narrow")
-    if abs(cross_slope) > p["max_cross_slope"]:
-        reasons.append("cross_slope")
-    return (not reasons), tuple(reasons)
-
 
 @dataclass(frozen=True)
 class RampTruth:

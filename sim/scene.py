@@ -21,19 +21,21 @@ import numpy as np
 
 from scenarios.model import Scenario
 from sim import props
-from sim.errors import WheelsimError
-from sim.frame import R_MJCAM_OPTICAL, CameraIntrinsics
+from core.errors import WheelsimError
+from core.frame import R_MJCAM_OPTICAL, CameraIntrinsics
+from core.robot import WHEELCHAIR_DIMS
+from core.seeding import scene_seed
 
 MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 CHAIR_XML = MODELS_DIR / "wheelchair" / "wheelchair.xml"
 CHAIR_PREFIX = "chair/"
 CAMERA = CHAIR_PREFIX + "rgbd_cam"
 
-#: Footprint used by kinematic terrain following (models/wheelchair/README.md): wheel contact
+#: Footprint used by kinematic terrain following (read from models/wheelchair): wheel contact
 #: points at x = +-half wheelbase, y = +-half track in the base frame; footrest tip x (base frame).
-HALF_WHEELBASE = 0.30
-HALF_TRACK = 0.28
-FOOTREST_TIP_X = 0.55
+HALF_WHEELBASE = WHEELCHAIR_DIMS.geometry.half_wheelbase
+HALF_TRACK = WHEELCHAIR_DIMS.geometry.half_track
+FOOTREST_TIP_X = WHEELCHAIR_DIMS.front_x_m
 
 
 @dataclass
@@ -101,7 +103,7 @@ def build_scene(scenario: Scenario, rng: np.random.Generator | None = None) -> S
         WheelsimError: when the composed model does not compile (the message names the scenario).
     """
     if rng is None:
-        rng = np.random.default_rng(np.random.SeedSequence([scenario.seed, 0xC0FFEE]))
+        rng = np.random.default_rng(scene_seed(scenario.seed))
     spec = props.new_spec(scenario.id, scenario.sensor.width, scenario.sensor.height)
     spec.option.timestep = 0.002
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST

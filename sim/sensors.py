@@ -35,7 +35,7 @@ import math
 import cv2
 import numpy as np
 
-from sim.frame import CameraIntrinsics
+from core.frame import CameraIntrinsics
 
 NAN = np.float32(np.nan)
 
@@ -274,7 +274,7 @@ def capture(scene, renderer, rng: np.random.Generator, noise: DepthNoise | None 
         with_segmentation: also render per-pixel geom ids (ground-truth labels).
         camera: camera name (default: the chair's RGB-D camera).
     """
-    from sim.frame import Frame
+    from core.frame import Frame
     from sim.scene import CAMERA
 
     cam = camera or CAMERA

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from sim.frame import invert_transform
+from core.frame import invert_transform
 from sim.props import ObstacleTruth, RampTruth, StairTruth
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import importlib
 import pkgutil
 
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 
 def available() -> list[str]:

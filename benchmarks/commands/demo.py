@@ -22,7 +22,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from scenarios.model import scenario_from_dict
-    from sim.io import write_frame
+    from core.io import write_frame
     from sim.render import Renderer
     from sim.scene import build_scene, place_chair, viewpoint_pose
     from sim.sensors import DepthNoise, capture, params_for_condition

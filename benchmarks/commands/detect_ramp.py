@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 
 def register(sub) -> None:
@@ -44,8 +44,8 @@ def _parse_up(text: str) -> np.ndarray:
 
 def load_input(path: str, intrinsics: str | None, depth_scale: float):
     """(Frame or points array, up vector from the YAML or None)."""
-    from sim.frame import Frame
-    from sim.io_readers import read_depth_png, read_intrinsics_yaml, read_point_cloud, read_up_from_yaml
+    from core.frame import Frame
+    from core.io_readers import read_depth_png, read_intrinsics_yaml, read_point_cloud, read_up_from_yaml
 
     p = Path(path)
     yaml_up = read_up_from_yaml(intrinsics) if intrinsics else None
@@ -91,7 +91,7 @@ def run(args) -> int:
         "n_cleared_points": int(len(res.cleared_points)), "timings_s": res.timings_s,
     }
     if args.out:
-        from sim.io_readers import write_points_pcd
+        from core.io_readers import write_points_pcd
 
         out["out"] = str(write_points_pcd(args.out, res.cleared_points))
     print(json.dumps(out, indent=1))

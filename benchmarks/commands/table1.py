@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 import time
 
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 QUICK_SCALE = 0.2  # 3 of 15 and 6 of 30 frames per row
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import sys
 import time
 
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 
 def register(sub) -> None:

@@ -18,7 +18,7 @@ from pathlib import Path
 import shlex
 import subprocess
 
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 
 def register(sub) -> None:

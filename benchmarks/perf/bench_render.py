@@ -34,7 +34,7 @@ def main(argv: list[str]) -> int:
     args = ap.parse_args(argv)
 
     from scenarios.model import catalogue_path, load_catalogue
-    from sim.frame import depth_to_points
+    from core.frame import depth_to_points
     from sim.render import Renderer
     from sim.scene import CAMERA, build_scene, place_chair, viewpoint_pose
     from sim.sensors import DepthNoise, params_for_condition

@@ -19,7 +19,7 @@ from perception.laser_geometry import triangulate
 from perception.laser_measure import measure_obstacles, measure_obstacles_linear, measure_stairs, measure_stairs_linear
 from perception.laser_stripe import GREEN_532, STAIR_532, extract_stripe
 from scenarios.model import ObstacleSpec, StairsSpec
-from sim.frame import invert_transform, transform_points
+from core.frame import invert_transform, transform_points
 from sim.laser import LaserCamera
 from sim.laser_scene import Board, build_laser_scene, capture, load_rig, stair_laser_along_flight
 from sim.render import Renderer

@@ -1,4 +1,4 @@
-"""``wheelsim detect-ramp`` end to end: files written by the foundation's export (sim.io), real
+"""``wheelsim detect-ramp`` end to end: files written by the foundation's export (core.io), real
 Kinect v2 and RealSense D415 recordings (../shared/realdata), error messages and exit codes."""
 
 import json
@@ -13,7 +13,7 @@ import yaml
 
 from benchmarks.cli import main as cli_main
 from perception import ramp_synth as rs
-from sim.frame import CameraIntrinsics, depth_to_points
+from core.frame import CameraIntrinsics, depth_to_points
 
 REPO = Path(__file__).resolve().parents[2]
 REALDATA = REPO.parent / "shared" / "realdata"
@@ -29,7 +29,7 @@ def _run(argv, capsys) -> tuple[int, dict | None, str]:
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
     """A noiseless analytic ramp frame written with the foundation's exporter."""
-    from sim.io import write_frame
+    from core.io import write_frame
 
     sf = rs.ramp_scene(slope_deg=5.5, width=1.2, run=1.8, distance=0.8, offset_deg=10.0)
     d = tmp_path_factory.mktemp("export")
@@ -47,7 +47,7 @@ def test_on_an_exported_pcd(exported, capsys, tmp_path):
     assert np.linalg.norm(np.array(d["corners_cam"]) - tr.corners, axis=1).max() < 0.1
     assert d["traversable"] is False and d["reasons"] == ["too_steep"]  # ADA: 5.5 deg > 1:12
     # the costmap cloud is written and, the ramp being non-traversable, nothing was cleared
-    from sim.io_readers import read_point_cloud
+    from core.io_readers import read_point_cloud
 
     back = read_point_cloud(out)
     assert back.shape == (res["n_cleared_points"], 3)
@@ -59,7 +59,7 @@ def test_exported_pcd_paper_profile_clears_the_ramp(exported, capsys, tmp_path):
     rc, res, _ = _run([str(files["ply"]), "--intrinsics", str(files["camera_yaml"]), "--profile", "paper",
                        "--out", str(out)], capsys)
     assert rc == 0 and res["n_detections"] == 1 and res["detections"][0]["traversable"]
-    from sim.io_readers import read_point_cloud
+    from core.io_readers import read_point_cloud
 
     cleared = read_point_cloud(out).astype(np.float64)
     d = res["detections"][0]
@@ -85,7 +85,7 @@ def test_on_an_exported_depth_png(exported, capsys):
 
 
 def test_paper_preset_on_a_flush_1_12_ramp_finds_nothing(tmp_path, capsys):
-    from sim.io import write_frame
+    from core.io import write_frame
 
     sf = rs.ramp_scene(slope_deg=SLOPE_1_12, width=1.2, run=2.5, distance=1.0)
     files = write_frame(tmp_path, sf.frame)
@@ -165,7 +165,7 @@ def test_kinect_v2_stairs_pcd_has_no_ramp(frame, capsys):
 def test_kinect_v2_organized_pcd_is_read_as_a_grid():
     if not KINECT.is_dir():
         pytest.skip("../shared/realdata is absent")
-    from sim.io_readers import read_point_cloud
+    from core.io_readers import read_point_cloud
 
     pts = read_point_cloud(KINECT / "0000_cloud.pcd")
     assert pts.shape == (424, 512, 3)

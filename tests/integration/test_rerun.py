@@ -20,7 +20,7 @@ import rerun as rr
 from benchmarks import viz_rerun as V
 from benchmarks.cli import main
 from scenarios.model import catalogue_path, load_catalogue
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 REPO = Path(__file__).resolve().parents[2]
 # t1_r04: true positives; neg_stairs_up: a negative scene (never a true positive); t1_r02: mixed
@@ -171,7 +171,7 @@ def test_recorded_values_are_the_sweeps_frames(recorded):
     from benchmarks.commands.table1 import add_sweep_arguments, config_from_args
     from benchmarks.sweep import run_scenario
     from scipy.spatial.transform import Rotation
-    from sim.frame import depth_to_points, transform_points
+    from core.frame import depth_to_points, transform_points
 
     ap = argparse.ArgumentParser()
     add_sweep_arguments(ap)
@@ -220,7 +220,7 @@ def test_recorded_values_are_the_sweeps_frames(recorded):
             off = np.abs((W - r.corners[0]) @ r.normal)
             assert np.median(off) < 0.02, np.median(off)
     # Chair capsules (rollers): Rerun's capsule runs from its translation along its +z.
-    from sim.frame import invert_transform
+    from core.frame import invert_transform
     from sim.scene import build_scene
 
     scene = build_scene(s)
@@ -333,7 +333,7 @@ def test_ramp_inlier_mask_is_the_plane_band_inside_the_hull():
 
 
 def test_projection_cuts_edges_behind_the_camera():
-    from sim.frame import CameraIntrinsics
+    from core.frame import CameraIntrinsics
 
     intr = CameraIntrinsics.from_fovy(640, 480, math.radians(45))
     strips = V._project_strips([np.array([[0, 0, 2.0], [0, 0, -2.0]])], intr)
@@ -348,7 +348,7 @@ def test_laser_results_are_logged(tmp_path):
     from perception.laser_geometry import LaserPoints
     from perception.laser_measure import Obstacle, ObstacleMeasurement, StairMeasurement, StairStep
     from perception.laser_stripe import StripeProfile
-    from sim.frame import CameraIntrinsics
+    from core.frame import CameraIntrinsics
     from sim.props import ObstacleTruth, StairTruth
 
     H, W = 48, 64

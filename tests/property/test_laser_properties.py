@@ -14,8 +14,8 @@ from hypothesis import strategies as st
 from perception.laser_geometry import Plane, triangulate
 from perception.laser_measure import measure_obstacles, measure_stairs
 from perception.laser_stripe import GREEN_532, STAIR_532, StripeProfile, extract_stripe
-from sim.errors import WheelsimError
-from sim.frame import CameraIntrinsics
+from core.errors import WheelsimError
+from core.frame import CameraIntrinsics
 
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 INTR = CameraIntrinsics(96, 64, 80.0, 80.0, 47.5, 31.5)

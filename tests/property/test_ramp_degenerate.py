@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from perception.ramp import RampDetectionResult, RampParams, detect_ramps
-from sim.errors import WheelsimError
-from sim.frame import CameraIntrinsics, Frame
+from core.errors import WheelsimError
+from core.frame import CameraIntrinsics, Frame
 
 UP = np.array([0.0, -1.0, 0.0])
 PRESETS = [RampParams.default(), RampParams.paper()]

@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from sim.errors import WheelsimError
-from sim.frame import CameraIntrinsics, Frame, depth_to_points, invert_transform, transform_points
+from core.errors import WheelsimError
+from core.frame import CameraIntrinsics, Frame, depth_to_points, invert_transform, transform_points
 
 
 def test_xtion_intrinsics_from_fovy():

@@ -1,4 +1,4 @@
-"""planner/kinematics.py: eq. 16 (mecanum IK) and eq. 20 (state transition), hand-computed targets.
+"""core/kinematics.py: eq. 16 (mecanum IK) and eq. 20 (state transition), hand-computed targets.
 
 The physics side of the same conventions (the simulated wheelchair really moves the way these
 matrices say) is in tests/unit/test_mecanum.py.
@@ -11,10 +11,11 @@ import math
 import numpy as np
 import pytest
 
-from planner.kinematics import (SMALL_ROBOT, WHEEL_ORDER, WHEELCHAIR, BodyTwist, MecanumGeometry, Pose2D,
+from core.robot import SMALL_ROBOT, WHEELCHAIR
+from core.kinematics import (WHEEL_ORDER, BodyTwist, MecanumGeometry, Pose2D,
                                 forward_kinematics, ik_matrix, ik_matrix_world, integrate, inverse_kinematics,
                                 state_transition)
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 # Contact-roller axis (ground plane, base frame) of each wheel for 45 deg rollers in X
 # configuration seen from above: the upper rollers form an X, so the lower (contact) rollers,
@@ -94,7 +95,7 @@ def test_ik_sign_checks():
 
 
 def test_eq16_as_printed_agrees_only_in_its_rotation_column():
-    """Records what the seed text's eq. 16 gets right and wrong (see planner/kinematics.py).
+    """Records what the seed text's eq. 16 gets right and wrong (see core/kinematics.py).
 
     Right: the 1/r factor, the wheel numbering FL, FR, RL, RR implied by the rotation column
     (-, +, -, +) and its L + R.  Wrong: at theta = 0 rows 2 and 4 are equal, so the printed

@@ -9,8 +9,8 @@ import pytest
 from perception.laser_geometry import (LaserPoints, Plane, TargetView, calibrate_laser_plane, fit_plane, pixel_rays,
                                        target_from_chessboard, triangulate)
 from perception.laser_stripe import StripeProfile
-from sim.errors import WheelsimError
-from sim.frame import CameraIntrinsics
+from core.errors import WheelsimError
+from core.frame import CameraIntrinsics
 
 INTR = CameraIntrinsics(640, 480, 579.4, 579.4, 319.5, 239.5)
 

@@ -12,7 +12,7 @@ from perception.laser_measure import (LinearLaserModel, ObstacleParams, StairMea
                                       calibrate_linear_model, measure_obstacles, measure_obstacles_linear,
                                       measure_stairs, measure_stairs_linear)
 from perception.laser_stripe import StripeProfile
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 
 def T_base_cam() -> np.ndarray:

@@ -18,7 +18,7 @@ import pytest
 from perception.laser_geometry import Plane, TargetView, calibrate_laser_plane, target_from_chessboard, \
     target_from_circle_grid, triangulate
 from perception.laser_stripe import GREEN_532, RED_650, extract_stripe
-from sim.frame import CameraIntrinsics
+from core.frame import CameraIntrinsics
 
 REALDATA = Path(__file__).resolve().parents[2].parent / "shared" / "realdata"
 pytestmark = pytest.mark.realdata

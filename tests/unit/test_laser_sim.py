@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from sim.errors import WheelsimError
-from sim.frame import CameraIntrinsics, depth_to_points
+from core.errors import WheelsimError
+from core.frame import CameraIntrinsics, depth_to_points
 from sim.laser import (DepthMapOcclusion, LaserCamera, LaserEmitter, NoOcclusion, composite_laser, sheet_plane)
 
 INTR = CameraIntrinsics(160, 120, 150.0, 150.0, 79.5, 59.5)

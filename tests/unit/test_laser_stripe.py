@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from perception.laser_stripe import GREEN_532, RED_650, StripeParams, StripeProfile, excess_hsv, extract_stripe, rgb_to_hsv_cv
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 H, W = 120, 200
 

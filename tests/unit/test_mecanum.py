@@ -19,8 +19,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from planner.kinematics import WHEELCHAIR, BodyTwist, forward_kinematics, integrate
-from sim.errors import WheelsimError
+from core.kinematics import BodyTwist, forward_kinematics, integrate
+from core.robot import WHEELCHAIR
+from core.errors import WheelsimError
 from sim.mecanum import MecanumDrive, drive, measure_twist
 
 MODELS = Path(__file__).resolve().parents[2] / "models"

@@ -15,7 +15,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from planner.kinematics import SMALL_ROBOT, WHEEL_ORDER, WHEELCHAIR
+from core.kinematics import WHEEL_ORDER
+from core.robot import SMALL_ROBOT, WHEELCHAIR
 from sim.mecanum import MecanumDrive
 
 MODELS = Path(__file__).resolve().parents[2] / "models"

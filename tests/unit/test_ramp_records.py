@@ -5,9 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from perception.ramp import (ADA_MAX_CROSS_SLOPE_RAD, ADA_MAX_SLOPE_RAD, ADA_MIN_WIDTH_M, RampDetection,
+from core.traversability import PROFILES as TRAV
+from perception.ramp import (RampDetection,
                              RampDetectionResult, RampParams, verdict)
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 
 def _det(**kw) -> RampDetection:
@@ -61,9 +62,9 @@ def test_params_round_trip_and_auto_block():
 
 
 def test_ada_constants():
-    assert math.isclose(math.tan(ADA_MAX_SLOPE_RAD), 1 / 12)
-    assert math.isclose(math.tan(ADA_MAX_CROSS_SLOPE_RAD), 1 / 48)
-    assert math.isclose(ADA_MIN_WIDTH_M, 0.9144)
+    assert math.isclose(math.tan(TRAV['ada2010'].max_slope_rad), 1 / 12)
+    assert math.isclose(math.tan(TRAV['ada2010'].max_cross_slope_rad), 1 / 48)
+    assert math.isclose(TRAV['ada2010'].min_width_m, 0.9144)
 
 
 @pytest.mark.parametrize("slope_deg,width,cross_deg,paper,ada", [

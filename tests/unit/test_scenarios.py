@@ -2,7 +2,7 @@ import pytest
 
 from benchmarks.cli import main
 from scenarios.model import catalogue_path, load_catalogue, scenario_from_dict
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 
 def test_catalogues_load():

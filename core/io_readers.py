@@ -1,7 +1,7 @@
 """Reading real and exported sensor files: PCD/PLY point clouds (open3d), 16-bit depth PNGs
 (OpenCV) and camera intrinsics YAML (ROS CameraInfo fields).
 
-Every error is a :class:`sim.errors.WheelsimError` naming the file and what was expected.
+Every error is a :class:`core.errors.WheelsimError` naming the file and what was expected.
 """
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.errors import WheelsimError
-from sim.frame import CameraIntrinsics, depth_to_points
+from core.errors import WheelsimError
+from core.frame import CameraIntrinsics, depth_to_points
 
 
 def _existing(path: str | Path) -> Path:
@@ -99,7 +99,7 @@ def read_intrinsics_yaml(path: str | Path) -> CameraIntrinsics:
 
 
 def read_up_from_yaml(path: str | Path) -> np.ndarray | None:
-    """The ``up_cam`` vector written by :func:`sim.io.write_intrinsics_yaml`, if present."""
+    """The ``up_cam`` vector written by :func:`core.io.write_intrinsics_yaml`, if present."""
     import yaml
 
     info = yaml.safe_load(_existing(path).read_text())
@@ -144,7 +144,7 @@ def depth_png_points(path: str | Path, intrinsics: CameraIntrinsics, depth_scale
 
 def write_points_pcd(path: str | Path, points: np.ndarray) -> Path:
     """Write (N, 3) points (metres) as a binary PCD (non-finite points dropped)."""
-    from sim.io import write_cloud
+    from core.io import write_cloud
 
     p = Path(path)
     if p.suffix.lower() not in (".pcd", ".ply"):

@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 #: Order of the four wheels in every wheel-speed vector.
 WHEEL_ORDER: tuple[str, str, str, str] = ("fl", "fr", "rl", "rr")
@@ -74,10 +74,6 @@ class MecanumGeometry:
         return cls(float(d["wheel_radius"]), float(d["half_wheelbase"]), float(d["half_track"]))
 
 
-#: models/wheelchair: rolling radius 0.127 m, wheelbase 0.60 m, track 0.56 m.
-WHEELCHAIR = MecanumGeometry(wheel_radius=0.127, half_wheelbase=0.30, half_track=0.28)
-#: models/mecanum_robot (paper Table 1): 80 mm wheels, wheelbase 200 mm, track 180 mm.
-SMALL_ROBOT = MecanumGeometry(wheel_radius=0.040, half_wheelbase=0.100, half_track=0.090)
 
 
 @dataclass(frozen=True)

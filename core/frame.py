@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from sim.errors import WheelsimError
+from core.errors import WheelsimError
 
 #: Rotation mapping optical-frame coordinates (x right, y down, z fwd) into MuJoCo camera-frame
 #: coordinates (x right, y up, z backward): p_mjcam = R_MJCAM_OPTICAL @ p_optical.

@@ -8,8 +8,8 @@ import cv2
 import numpy as np
 import yaml
 
-from sim.errors import WheelsimError
-from sim.frame import Frame
+from core.errors import WheelsimError
+from core.frame import Frame
 
 
 def write_cloud(path: str | Path, points: np.ndarray, colours: np.ndarray | None = None) -> Path:
