@@ -199,3 +199,26 @@ def score_frame(detections, truths_cam, visibles, up_cam: np.ndarray, expect_ram
         heading_err_deg=errs[4], det_traversable=det_trav, truth_traversable=truth_trav, verdict_ok=verdict_ok,
         det_ascending=asc,
     )
+
+
+def evaluate_frame(frame, result, truth, expect_ramp: bool, rules: ScoringRules, clean_depth=None,
+                   max_range_m: float = 5.0) -> tuple[FrameScore, list]:
+    """Score one frame: the runner's single entry point into Table I evaluation.
+
+    Args:
+        frame: the core.frame.Frame the detector saw.
+        result: its RampDetectionResult.
+        truth: sim.truth.FrameTruth of the frame (exact; scoring may use it, the detector never).
+        expect_ramp: whether the scenario has a ramp to find.
+        rules: the scoring rules.
+        clean_depth: noiseless depth of the frame (H, W), or None.
+        max_range_m: range limit for visibility.
+
+    Returns:
+        (score, visibilities) where visibilities has one record per true ramp.
+    """
+    from sim.truth import visible_ramp
+
+    depth = clean_depth if clean_depth is not None else frame.depth
+    vis = [visible_ramp(r, frame.intrinsics, depth, max_range_m) for r in truth.ramps_cam]
+    return score_frame(result.detections, truth.ramps_cam, vis, frame.up_cam, expect_ramp, rules), vis

@@ -30,7 +30,7 @@ import traceback
 import numpy as np
 import pandas as pd
 
-from benchmarks.scoring import ScoringRules, score_frame
+from benchmarks.scoring import ScoringRules, evaluate_frame
 from core.seeding import frame_seed, noise_bank_seed
 from scenarios.model import Scenario
 
@@ -97,7 +97,7 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False) -> tu
     from sim.render import Renderer
     from sim.scene import build_scene, place_chair, set_time, viewpoint_pose
     from sim.sensors import DepthNoise, capture, params_for_condition
-    from sim.truth import frame_truth, visible_ramp
+    from sim.truth import frame_truth
 
     n = cfg.frames_for(s)
     rows, kept = [], []
@@ -134,8 +134,8 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False) -> tu
                 result = detect_ramps(frame, params)
                 t3 = time.perf_counter()
                 truth = frame_truth(scene, frame.T_world_cam)
-                vis = [visible_ramp(r, intr, clean.depth, params.max_range_m) for r in truth.ramps_cam]
-                sc = score_frame(result.detections, truth.ramps_cam, vis, frame.up_cam, s.expect_ramp, cfg.rules)
+                sc, vis = evaluate_frame(frame, result, truth, s.expect_ramp, cfg.rules, clean_depth=clean.depth,
+                                         max_range_m=params.max_range_m)
                 t4 = time.perf_counter()
                 near_range = float(np.linalg.norm(truth.ramps_cam[0].near_centre)) if truth.ramps_cam else math.nan
                 rows.append({
