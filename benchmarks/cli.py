@@ -18,6 +18,9 @@ import sys
 
 from core.errors import WheelsimError
 
+#: MuJoCo's Python rendering backends (mujoco/__init__.py).
+GL_BACKENDS = ("egl", "osmesa", "glfw", "cgl", "wgl")
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
@@ -39,6 +42,11 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
     os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
     os.environ.setdefault("RERUN_ANALYTICS", "0")
+    gl = os.environ["MUJOCO_GL"]
+    if gl not in GL_BACKENDS:
+        print(f"wheelsim: error: MUJOCO_GL={gl!r}: expected one of {', '.join(GL_BACKENDS)} (egl renders off-screen "
+              "on the CPU here)", file=sys.stderr)
+        return 2
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

@@ -1,36 +1,30 @@
-"""Sweep execution: scenarios x frames -> scored per-frame records, in parallel, resumable.
+"""The Table I experiment: scenarios x frames -> render, corrupt, detect, score -> per-frame rows.
 
-* One task per scenario; a worker process builds the scene and owns its renderer, then renders,
-  corrupts, detects and scores every frame of that scenario.
-* Randomness: frame ``i`` of scenario ``s`` draws from ``SeedSequence([run_seed, crc32(s.id), i])``
-  (pose jitter and sensor noise from its two children), the sensor's noise bank from
-  ``SeedSequence([run_seed, crc32(s.id), 2**31])``. Results therefore do not depend on the
-  worker count or order, bit for bit.
-* Crash isolation: a frame (or a scene) that raises becomes an error row carrying the traceback;
-  the sweep goes on.
-* Resume: each scenario's rows are written as one parquet shard, atomically (temporary file, then
-  rename), named by a key that hashes everything the rows depend on. Re-running the same command
-  loads finished shards instead of recomputing them.
+Runs through the shared runner (:mod:`benchmarks.runner`): one task per scenario; the worker builds
+the scene and owns its renderer, then renders, corrupts, detects and scores every frame.
+
+* Randomness (:mod:`core.seeding`): frame ``i`` of scenario ``s`` draws from
+  ``SeedSequence([run_seed, crc32(s.id), i])`` (pose jitter and sensor noise from its two
+  children), the sensor's noise bank from ``SeedSequence([run_seed, crc32(s.id), 2**31])``.
+  Results do not depend on the worker count or order, bit for bit.
+* A frame that raises becomes an error row carrying the traceback; a scene or renderer that
+  cannot be made is a :class:`benchmarks.runner.SetupFailure` (retried on the next run).
+* Sinks (Rerun, ...) get each frame's records; they never change the rows.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 from dataclasses import dataclass, field
-import hashlib
-import json
 import math
-import multiprocessing as mp
-import os
 from pathlib import Path
-import sys
 import time
-import traceback
 
 import numpy as np
 import pandas as pd
 
+from benchmarks.runner import SetupFailure, error_rows, run
 from benchmarks.scoring import ScoringRules, evaluate_frame
+from benchmarks.sinks import FrameRecord
 from core.seeding import frame_seed, noise_bank_seed
 from scenarios.model import Scenario
 
@@ -41,7 +35,10 @@ TIMING_COLUMNS = ("t_render_s", "t_noise_s", "t_detect_s", "t_score_s")
 
 @dataclass(frozen=True)
 class SweepConfig:
-    """What a sweep runs. ``detector``: ``default`` or ``paper`` preset plus ``overrides``."""
+    """What a Table I sweep runs (the experiment object the runner is given).
+
+    ``detector``: ``default`` or ``paper`` preset plus ``overrides`` (SI units).
+    """
 
     scenarios: tuple[Scenario, ...]
     run_seed: int = 0
@@ -52,48 +49,55 @@ class SweepConfig:
     rules: ScoringRules = field(default_factory=ScoringRules)
     workers: int = 1
     noise: bool = True
-    #: Rerun recording (benchmarks/viz_rerun.py): a directory for one .rrd per scenario, and
-    #: whether to log only the frames that were not true positives. Never changes the records.
-    rerun_dir: str | None = None
-    rerun_only_failures: bool = False
+    name: str = "table1"
 
     def frames_for(self, s: Scenario) -> int:
         return max(self.min_frames, int(round(s.frames * self.frames_scale)))
 
     def detector_params(self):
-        from perception.ramp import RampParams
+        from perception import RampParams
 
         base = RampParams.paper() if self.detector == "paper" else RampParams.default()
         return base.with_(**dict(self.overrides)) if self.overrides else base
 
+    # --- the runner's Experiment protocol ---------------------------------------------------
+    def tasks(self) -> tuple[Scenario, ...]:
+        return self.scenarios
 
-def rerun_path(cfg: SweepConfig, s: Scenario) -> Path | None:
-    if not cfg.rerun_dir:
-        return None
-    mode = "failures" if cfg.rerun_only_failures else "all"
-    return Path(cfg.rerun_dir) / f"{s.id}__{shard_key(cfg, s)}__{mode}.rrd"
+    def n_rows(self, s: Scenario) -> int:
+        return self.frames_for(s)
+
+    def key_payload(self, s: Scenario) -> dict:
+        return {"experiment": self.name, "scenario": s.model_dump(mode="json"), "frames": self.frames_for(s),
+                "detector": self.detector_params().to_dict(), "rules": self.rules.to_dict(), "noise": self.noise}
+
+    def task_columns(self, s: Scenario) -> dict:
+        r = s.structure.ramps[0] if s.structure.ramps else None
+        return {
+            "table_row": s.table_row if s.table_row is not None else -1, "structure": s.structure.kind,
+            "ramp_kind": r.kind if r else "", "direction": r.direction if r else "",
+            "offset_deg": s.viewpoint.offset_angle_deg, "distance_m": s.viewpoint.distance_m,
+            "condition": s.condition, "expect_ramp": s.expect_ramp,
+            "slope_deg_truth": math.degrees(r.slope_rad) if r else math.nan,
+            "width_m_truth": r.width_m if r else math.nan,
+        }
+
+    def run_task(self, s: Scenario, sinks=(), key: str = "") -> list[dict]:
+        return run_scenario(s, self, sinks=sinks, key=key)[0]
 
 
-def shard_key(cfg: SweepConfig, s: Scenario) -> str:
-    from importlib.metadata import version
+def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False, sinks=(),
+                 key: str = "") -> tuple[list[dict], list]:
+    """Render, detect and score every frame of ``s``.
 
-    blob = json.dumps({
-        "scenario": s.model_dump(mode="json"), "frames": cfg.frames_for(s), "seed": cfg.run_seed,
-        "detector": cfg.detector_params().to_dict(), "rules": cfg.rules.to_dict(), "noise": cfg.noise,
-        "wheelsim": version("wheelsim"),
-    }, sort_keys=True, default=str)
-    return hashlib.sha256(blob.encode()).hexdigest()[:12]
+    Returns:
+        (rows, kept): ``kept`` holds (frame, detection result, frame truth, visible ramps) per frame
+        when ``keep_frames``.
 
-
-def _error_row(s: Scenario, i: int, exc: BaseException) -> dict:
-    return {"scenario_id": s.id, "frame_index": i, "outcome": "error",
-            "error": "".join(traceback.format_exception(exc))[-4000:]}
-
-
-def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False) -> tuple[list[dict], list]:
-    """Render, detect and score every frame of ``s``. Returns (rows, kept) where ``kept`` holds
-    (frame, detection result, frame truth, visible ramps) per frame when ``keep_frames``."""
-    from perception.ramp import detect_ramps
+    Raises:
+        SetupFailure: the scene, the sensor or the renderer could not be made.
+    """
+    from perception import detect_ramps
     from sim.render import Renderer
     from sim.scene import build_scene, place_chair, set_time, viewpoint_pose
     from sim.sensors import DepthNoise, capture, params_for_condition
@@ -107,18 +111,20 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False) -> tu
         params = cfg.detector_params()
         noise = None
         if cfg.noise and s.sensor.noise:
-            noise = DepthNoise(intr, params_for_condition(s.condition),
-                               noise_bank_seed(cfg.run_seed, s.id))
+            noise = DepthNoise(intr, params_for_condition(s.condition), noise_bank_seed(cfg.run_seed, s.id))
         renderer = Renderer(scene.model, intr.width, intr.height)
         model_hash = scene.model_hash()
-        recorder = None
-        if cfg.rerun_dir:
-            from benchmarks.viz_rerun import ScenarioRecorder
-
-            recorder = ScenarioRecorder(s, scene, rerun_path(cfg, s), only_failures=cfg.rerun_only_failures)
-    except Exception as exc:  # a scene that cannot be built: one error row per frame
-        return [_error_row(s, i, exc) for i in range(n)], kept
+    except Exception as exc:
+        raise SetupFailure(f"{s.id}: {type(exc).__name__}: {exc}") from exc
+    opened = []
     try:
+        if sinks:
+            from sim.scene_geometry import scene_geometry
+
+            geometry = scene_geometry(scene)
+            for sink in sinks:
+                sink.open(s, geometry, key)
+                opened.append(sink)
         for i in range(n):
             try:
                 pose_rng, noise_rng = (np.random.default_rng(c) for c in frame_seed(cfg.run_seed, s.id, i).spawn(2))
@@ -147,91 +153,18 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False) -> tu
                 })
                 if keep_frames:
                     kept.append((frame, result, truth, vis))
-                if recorder is not None:
-                    recorder.log_frame(frame, result, truth, vis, rows[-1], clean_depth=clean.depth)
+                for sink in opened:
+                    sink.frame(FrameRecord(s.id, i, frame, clean.depth, truth, result, rows[-1], {"visible": vis}))
             except Exception as exc:
-                rows.append(_error_row(s, i, exc))
+                rows += error_rows(s.id, 1, exc)
+                rows[-1]["frame_index"] = i
     finally:
         renderer.close()
-        if recorder is not None:
-            recorder.close()
+        for sink in opened:
+            sink.close()
     return rows, kept
 
 
-def _scenario_columns(s: Scenario) -> dict:
-    r = s.structure.ramps[0] if s.structure.ramps else None
-    return {
-        "table_row": s.table_row if s.table_row is not None else -1, "structure": s.structure.kind,
-        "ramp_kind": r.kind if r else "", "direction": r.direction if r else "",
-        "offset_deg": s.viewpoint.offset_angle_deg, "distance_m": s.viewpoint.distance_m,
-        "condition": s.condition, "expect_ramp": s.expect_ramp,
-        "slope_deg_truth": math.degrees(r.slope_rad) if r else math.nan, "width_m_truth": r.width_m if r else math.nan,
-    }
-
-
-def _worker_init() -> None:
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
-
-
-def _task(args) -> tuple[str, list[dict]]:
-    s, cfg = args
-    rows, _ = run_scenario(s, cfg)
-    return s.id, rows
-
-
-def _write_shard(path: Path, rows: list[dict]) -> None:
-    tmp = path.with_suffix(".tmp")
-    pd.DataFrame(rows).to_parquet(tmp, index=False)
-    os.replace(tmp, path)
-
-
-def run_sweep(cfg: SweepConfig, out: Path, progress: bool = True) -> pd.DataFrame:
+def run_sweep(cfg: SweepConfig, out: Path, progress: bool = True, sinks=(), report=None) -> pd.DataFrame:
     """Run (or resume) the sweep into ``out/shards`` and return all rows in catalogue order."""
-    shards = Path(out) / "shards"
-    shards.mkdir(parents=True, exist_ok=True)
-    paths = {s.id: shards / f"{s.id}__{shard_key(cfg, s)}.parquet" for s in cfg.scenarios}
-    todo = [s for s in cfg.scenarios
-            if not paths[s.id].exists() or (cfg.rerun_dir and not rerun_path(cfg, s).exists())]
-    total = sum(cfg.frames_for(s) for s in todo)
-    bar = None
-    if progress and todo:
-        from tqdm import tqdm
-
-        bar = tqdm(total=total, unit="frame", desc="sweep", file=sys.stderr, disable=None)
-
-    unsaved: dict[str, list[dict]] = {}  # rows of scenarios whose worker died: retried on resume
-
-    def finish(sid: str, rows: list[dict], save: bool = True) -> None:
-        if save:
-            _write_shard(paths[sid], rows)
-        else:
-            unsaved[sid] = rows
-        if bar is not None:
-            bar.update(len(rows))
-
-    if todo and cfg.workers > 1:
-        ctx = mp.get_context("spawn")  # EGL contexts do not survive fork
-        with cf.ProcessPoolExecutor(max_workers=cfg.workers, mp_context=ctx, initializer=_worker_init) as pool:
-            futures = {pool.submit(_task, (s, cfg)): s for s in todo}
-            for fut in cf.as_completed(futures):
-                s = futures[fut]
-                try:
-                    finish(*fut.result())
-                except Exception as exc:  # the worker process died: report, but do not persist
-                    finish(s.id, [_error_row(s, i, exc) for i in range(cfg.frames_for(s))], save=False)
-    else:
-        for s in todo:
-            finish(*_task((s, cfg)))
-    if bar is not None:
-        bar.close()
-    frames = []
-    for s in cfg.scenarios:
-        df = pd.DataFrame(unsaved[s.id]) if s.id in unsaved else pd.read_parquet(paths[s.id])
-        for k, v in _scenario_columns(s).items():
-            df[k] = v
-        frames.append(df)
-    df = pd.concat(frames, ignore_index=True)
-    # One column order whatever the shards held (error rows carry fewer columns).
-    first = ["scenario_id", "frame_index", *_scenario_columns(cfg.scenarios[0]).keys(), "outcome"]
-    return df[first + sorted(c for c in df.columns if c not in first)]
+    return run(cfg, out, workers=cfg.workers, sinks=sinks, progress=progress, report=report)

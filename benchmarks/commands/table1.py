@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+import sys
 import time
 
 from core.errors import WheelsimError
@@ -66,31 +67,42 @@ def config_from_args(args):
     cats = args.catalogue or ["table1", "negatives"]
     scenarios = tuple(s for c in cats for s in load_catalogue(catalogue_path(c)))
     workers = args.workers or os.cpu_count() or 1
-    rerun_dir = str(Path(args.out) / "rerun") if getattr(args, "rerun", None) else None
     return SweepConfig(scenarios=scenarios, run_seed=args.seed, frames_scale=scale, detector=args.detector,
-                       overrides=parse_overrides(args.set), workers=workers, rerun_dir=rerun_dir,
-                       rerun_only_failures=getattr(args, "rerun_only", "all") == "failures")
+                       overrides=parse_overrides(args.set), workers=workers)
+
+
+def sinks_from_args(args) -> tuple:
+    """The record sinks the options ask for (Rerun with --rerun)."""
+    if not getattr(args, "rerun", None):
+        return ()
+    from benchmarks.viz.recorder import RerunSink
+
+    return (RerunSink(Path(args.out) / "rerun", only_failures=getattr(args, "rerun_only", "all") == "failures"),)
 
 
 def run(args) -> int:
     from benchmarks.report import write_report
+    from benchmarks.runner import RunReport
     from benchmarks.sweep import run_sweep
 
     cfg = config_from_args(args)
+    sinks = sinks_from_args(args)
     out = Path(args.out)
     t0 = time.perf_counter()
-    df = run_sweep(cfg, out, progress=not args.no_progress)
+    rep = RunReport()
+    df = run_sweep(cfg, out, progress=not args.no_progress, sinks=sinks, report=rep)
     wall = time.perf_counter() - t0
     col = lambda c: float(df[c].sum()) if c in df else 0.0  # noqa: E731 (all-error runs lack timings)
     timing = {"wall_s": wall, "frames": int(len(df)), "workers": cfg.workers, "render_s": col("t_render_s"),
               "noise_s": col("t_noise_s"), "detect_s": col("t_detect_s"), "score_s": col("t_score_s")}
     files = write_report(out, cfg, df, timing)
-    if cfg.rerun_dir:
-        from benchmarks.sweep import rerun_path
-        from benchmarks.viz_rerun import merge_recordings
+    if sinks:
+        from benchmarks.viz.rrd import merge_recordings
 
-        rrd = merge_recordings([rerun_path(cfg, s) for s in cfg.scenarios], Path(args.rerun))
-        logged = int((df["outcome"] != "tp").sum()) if cfg.rerun_only_failures else len(df)
+        rr_sink = sinks[0]
+        rrd = merge_recordings([p for s in cfg.scenarios for p in rr_sink.outputs(s.id, rep.keys[s.id])],
+                               Path(args.rerun))
+        logged = int((df["outcome"] != "tp").sum()) if rr_sink.only_failures else len(df)
         print(f"rerun recording: {rrd} ({logged} frames, {rrd.stat().st_size / max(logged, 1) / 1024:.0f} KiB per frame); "
               f"open it with `wheelsim view {rrd}`")
     md = files["markdown"].read_text()
@@ -99,4 +111,8 @@ def run(args) -> int:
     errors = int((df["outcome"] == "error").sum())
     if errors:
         print(f"warning: {errors} frame(s) raised; see the 'error' column of {files['records_csv']}")
+    if rep.setup_failures:
+        print(f"error: {len(rep.setup_failures)} scenario(s) could not be set up (not cached; rerun to retry): "
+              + "; ".join(f"{k}: {v[:200]}" for k, v in rep.setup_failures.items()), file=sys.stderr)
+        return 1
     return 0

@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 from benchmarks.cli import main
+from benchmarks.runner import SetupFailure
 from benchmarks.sweep import SweepConfig, run_sweep
 from scenarios.model import catalogue_path, load_catalogue
 
@@ -44,8 +45,19 @@ def test_one_and_two_workers_give_identical_parquet(tmp_path):
     assert len(a) == 12 and (a["outcome"] != "error").all()
     pd.testing.assert_frame_equal(a, b)
     assert (tmp_path / "w1" / "records.parquet").read_bytes() == (tmp_path / "w2" / "records.parquet").read_bytes()
-    for f in ("table1.md", "records.csv", "manifest.json", "tp_vs_distance.png", "tp_vs_offset.png"):
-        assert (tmp_path / "w1" / f).stat().st_size > 0
+    import json
+
+    md = (tmp_path / "w1" / "table1.md").read_text()
+    import re
+
+    assert re.search(r"^\| 4 \| Indoor Ramps \(ascending\) \| 30 \| 0\.8 \|", md, re.M), md[:2000]
+    assert re.search(r"^\| 19 \| Van Ramp \| 0 \| 1\.8 \|", md, re.M)
+    assert "Negatives" in md or "negative" in md.lower()
+    man = json.loads((tmp_path / "w1" / "manifest.json").read_text())
+    assert man["frames_scale"] == 1 and man["run_seed"] == 0
+    assert len(pd.read_csv(tmp_path / "w1" / "records.csv")) == 12
+    for png in ("tp_vs_distance.png", "tp_vs_offset.png"):
+        assert (tmp_path / "w1" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_same_seed_same_rows_other_seed_differs(tmp_path):
@@ -78,25 +90,21 @@ def test_interrupted_sweep_resumes_to_identical_results(tmp_path):
     pd.testing.assert_frame_equal(_records(tmp_path / "killed"), _records(tmp_path / "clean"))
 
 
-def test_a_raising_scenario_becomes_error_rows(tmp_path, monkeypatch):
+def test_a_scene_that_cannot_be_built_is_a_setup_failure_and_a_raising_frame_an_error_row(tmp_path, monkeypatch):
     import benchmarks.sweep as sw
+    import perception
+    import sim.scene
 
-    real = sw.run_scenario
+    def no_scene(s):
+        raise RuntimeError("boom in scene")
 
-    def flaky(s, cfg, keep_frames=False):
-        if s.id == IDS[1]:
-            raise RuntimeError("boom in scene")
-        return real(s, cfg, keep_frames)
-
-    monkeypatch.setattr(sw, "run_scenario", flaky)
-    with pytest.raises(RuntimeError):
-        sw._task((_tiny(1)[1], SweepConfig(scenarios=_tiny(1))))
+    monkeypatch.setattr(sim.scene, "build_scene", no_scene)
+    with pytest.raises(SetupFailure, match="boom in scene"):
+        sw.run_scenario(_tiny(1)[1], SweepConfig(scenarios=_tiny(1)))
     monkeypatch.undo()
     # Inside run_scenario a frame that raises becomes a row with its traceback.
-    import perception.ramp as pr
-
     calls = {"n": 0}
-    real_detect = pr.detect_ramps
+    real_detect = perception.detect_ramps
 
     def sometimes(frame, params):
         calls["n"] += 1
@@ -104,10 +112,42 @@ def test_a_raising_scenario_becomes_error_rows(tmp_path, monkeypatch):
             raise ValueError("detector exploded")
         return real_detect(frame, params)
 
-    monkeypatch.setattr(pr, "detect_ramps", sometimes)
+    monkeypatch.setattr(perception, "detect_ramps", sometimes)
     rows, _ = sw.run_scenario(_tiny(3)[0], SweepConfig(scenarios=_tiny(3)[:1]))
     assert [r["outcome"] == "error" for r in rows] == [False, True, False]
+    assert [r["frame_index"] for r in rows] == [0, 1, 2]
     assert "detector exploded" in rows[1]["error"]
+
+
+def test_a_missing_gl_backend_is_not_cached(tmp_path):
+    cat = _yaml(tmp_path, frames=2)
+    cmd = [sys.executable, "-m", "benchmarks.cli", "table1", "--catalogue", str(cat), "--frames-scale", "1",
+           "--workers", "1", "--no-progress", "--out", str(tmp_path / "run")]
+    bad = subprocess.run(cmd, cwd=REPO, env=dict(os.environ, MUJOCO_GL="osmesa", PYOPENGL_PLATFORM="osmesa"), capture_output=True,
+                         text=True, timeout=600)
+    assert bad.returncode == 1, bad.stderr[-2000:]
+    assert "could not be set up" in bad.stderr and "Traceback" not in bad.stderr and "OSMesa" in bad.stderr
+    assert not list((tmp_path / "run" / "shards").glob("*.parquet"))
+    good = subprocess.run(cmd, cwd=REPO, env=dict(os.environ, MUJOCO_GL="egl", PYOPENGL_PLATFORM="egl"), capture_output=True, text=True,
+                          timeout=600)
+    assert good.returncode == 0, good.stderr[-2000:]
+    assert (_records(tmp_path / "run")["outcome"] != "error").all()
+
+
+def test_a_broken_detector_rerun_into_the_same_directory_recomputes(tmp_path):
+    from benchmarks.runner import RunReport
+    from benchmarks.runner import cache
+
+    cfg = SweepConfig(scenarios=_tiny(2)[:2], workers=1)
+    run_sweep(cfg, tmp_path, progress=False)
+    rep = RunReport()
+    real = cache.code_hash
+    try:  # a code edit anywhere in the record-producing packages changes the code hash
+        cache.code_hash = lambda root=cache.REPO: "a-different-detector"
+        run_sweep(cfg, tmp_path, progress=False, report=rep)
+    finally:
+        cache.code_hash = real
+    assert sorted(rep.computed) == sorted(s.id for s in cfg.scenarios) and not rep.cached
 
 
 def test_gate_fails_a_degraded_detector_and_passes_the_same_one(tmp_path):
@@ -130,3 +170,11 @@ def test_cli_errors_exit_2(tmp_path, capsys):
     assert main(["table1", "--set", "nonsense=1", "--out", str(tmp_path)]) == 2
     assert "unknown detector parameter" in capsys.readouterr().err
     assert main(["gate", "--baseline", str(tmp_path / "none.json"), "--candidate", str(tmp_path)]) == 2
+    assert main(["table1", "--seed", "-1", "--out", str(tmp_path / "neg"), "--no-progress"]) == 2
+    assert "seed" in capsys.readouterr().err
+
+
+def test_an_unknown_gl_backend_is_a_clear_error(monkeypatch, capsys):
+    monkeypatch.setenv("MUJOCO_GL", "no_such_backend")
+    assert main(["table1"]) == 2
+    assert "MUJOCO_GL='no_such_backend'" in capsys.readouterr().err
