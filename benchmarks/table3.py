@@ -24,28 +24,31 @@ What is run (``run_table3``), for the small mecanum robot and the wheelchair (th
 6. **Processing time per frame**: stripe extraction + triangulation + obstacle and stair
    measurement, median over all frames, one process.
 
-Every frame is a record (one row) in ``records.parquet``; ``table3.md`` puts the paper's values
-beside the measured ones, ``error_vs_distance.png`` plots the static errors. The CNN rows of the
-tables are not measured here (a later issue).
+The tasks are catalogued (``scenarios/catalogue/table3.yaml``, :mod:`scenarios.laser`) and run
+through the shared runner (:mod:`benchmarks.runner`: workers, shards, resume, error rows); every
+frame is a record (one row, with ``row_key``, ``outcome``, ``success`` and ``abs_error_m`` for the
+gate) in ``records.parquet``; :mod:`benchmarks.table3_report` writes ``table3.md`` with the
+paper's values beside the measured ones. The CNN rows are not measured here.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 import json
 import math
-from pathlib import Path
 import time
-import zlib
 
 import numpy as np
 
-from perception.laser_geometry import Plane, PlaneCalibration, TargetView, calibrate_laser_plane, triangulate
-from perception.laser_measure import (LinearLaserModel, ObstacleParams, StairParams, calibrate_linear_model,
-                                      measure_obstacles, measure_obstacles_linear, measure_stairs,
-                                      measure_stairs_linear)
-from perception.laser_stripe import GREEN_532, STAIR_532, StripeParams, extract_stripe
+from benchmarks.runner import SetupFailure, error_rows
 from core.frame import invert_transform, transform_points
+from core.seeding import rng
+from perception.laser import (GREEN_532, STAIR_532, LinearLaserModel, ObstacleParams, Plane, PlaneCalibration,
+                              StairParams, StripeParams, TargetView, calibrate_laser_plane, calibrate_linear_model,
+                              extract_stripe, measure_obstacles, measure_obstacles_linear, measure_stairs,
+                              measure_stairs_linear, triangulate)
+from scenarios.laser import LaserTask
 
 #: The paper's values (seed 001, Tables 3 and 4). Units as printed.
 PAPER = {
@@ -81,10 +84,14 @@ ROBOT_SETUP = {
 }
 
 
+#: A measured obstacle distance within this of the truth is a success (the gate's per-frame outcome);
+#: chosen at the paper's order of magnitude (its largest static error is 0.8 cm).
+SUCCESS_TOL_M = 0.01
+
+
 def frame_rng(seed: int, *key) -> np.random.Generator:
-    """Generator from (run seed, string/int key parts) via SeedSequence (order-independent runs)."""
-    parts = [int(seed)] + [zlib.crc32(str(k).encode()) for k in key]
-    return np.random.default_rng(np.random.SeedSequence(parts))
+    """The run's generator for (experiment, robot, ..., index): ``core.seeding.rng`` on the key parts as text."""
+    return rng(seed, *(str(k) for k in key))
 
 
 @dataclass(frozen=True)
@@ -269,7 +276,8 @@ def _obstacle_record(kind, robot, preset, trial, x_front, cap, scene, pipe: Pipe
     return rec
 
 
-def run_static(pipe: Pipeline, seed: int, trials: int, seeds: int, presets=("bright", "dark", "green_floor"), camera=None):
+def run_static(pipe: Pipeline, seed: int, trials: int, preset: str = "bright", camera=None, distances=None):
+    """A box at each grid distance, ``trials`` frames each, in one lighting preset."""
     from scenarios.model import ObstacleSpec
     from sim.laser_scene import build_laser_scene
 
@@ -277,14 +285,25 @@ def run_static(pipe: Pipeline, seed: int, trials: int, seeds: int, presets=("bri
     s = ROBOT_SETUP[rig.robot]
     l, w, h = s["box"]
     recs = []
-    for preset in presets:
-        light, floor = LIGHTING[preset]
-        for x in s["static"]:
-            o = ObstacleSpec(kind="box", x_m=x + l / 2, y_m=0.0, size_m=(l, w, h), colour=(0.6, 0.45, 0.3))
-            sc = build_laser_scene(rig, lighting=light, floor_rgb=floor, obstacles=(o,), name=f"static_{x}")
-            for t in range(trials):
-                cap = _render_capture(sc, frame_rng(seed, "static", rig.robot, preset, x, t), camera, ("laser",))
-                recs.append(_obstacle_record("static", rig.robot, preset, t, x, cap, sc, pipe))
+    light, floor = LIGHTING[preset]
+    for x in distances or s["static"]:
+        o = ObstacleSpec(kind="box", x_m=x + l / 2, y_m=0.0, size_m=(l, w, h), colour=(0.6, 0.45, 0.3))
+        sc = build_laser_scene(rig, lighting=light, floor_rgb=floor, obstacles=(o,), name=f"static_{x}")
+        for t in range(trials):
+            cap = _render_capture(sc, frame_rng(seed, "static", rig.robot, preset, x, t), camera, ("laser",))
+            recs.append(_obstacle_record("static", rig.robot, preset, t, x, cap, sc, pipe))
+    return recs
+
+
+def run_static_seeds(pipe: Pipeline, seed: int, seeds: int, camera=None):
+    """``seeds`` boxes at random distance, lateral offset, yaw and colour (bright preset)."""
+    from scenarios.model import ObstacleSpec
+    from sim.laser_scene import build_laser_scene
+
+    rig = pipe.rig
+    s = ROBOT_SETUP[rig.robot]
+    l, w, h = s["box"]
+    recs = []
     lo, hi = s["static_range"]
     for k in range(seeds):
         g = frame_rng(seed, "static_seed", rig.robot, k)
@@ -304,7 +323,7 @@ def run_static(pipe: Pipeline, seed: int, trials: int, seeds: int, presets=("bri
     return recs
 
 
-def run_ut(pipe: Pipeline, seed: int, trials: int, camera=None):
+def run_ut(pipe: Pipeline, seed: int, trials: int, camera=None, kinds=("u_block", "t_block"), distances=None):
     from scenarios.model import ObstacleSpec
     from sim.laser_scene import build_laser_scene
 
@@ -312,8 +331,8 @@ def run_ut(pipe: Pipeline, seed: int, trials: int, camera=None):
     s = ROBOT_SETUP[rig.robot]
     l, w, h = s["ut_size"]
     recs = []
-    for kind in ("u_block", "t_block"):
-        for x in s["ut"]:
+    for kind in kinds:
+        for x in distances or s["ut"]:
             o = ObstacleSpec(kind=kind, x_m=x + l / 2, y_m=0.0, size_m=(l, w, h), colour=(0.7, 0.7, 0.65))
             sc = build_laser_scene(rig, obstacles=(o,), name=f"{kind}_{x}")
             for t in range(trials):
@@ -409,206 +428,105 @@ def build_pipelines(robots, seed: int, camera=None, with_stairs: bool = True) ->
     return out
 
 
-# --------------------------------------------------------------------------------------------
-# report
 
 
-def _cm(x: float) -> str:
-    return "n/a" if x is None or not math.isfinite(x) else f"{100 * x:.2f} cm"
+@lru_cache(maxsize=8)
+def _pipelines_for(robot: str, seed: int) -> dict:
+    """The calibrated pipelines of one robot, once per worker process (deterministic given the seed)."""
+    return build_pipelines((robot,), seed)[robot]
 
 
-def summarise(df, cals: list[LaserCalibration]) -> dict:
-    """The numbers of the table (metres unless named otherwise)."""
-    import pandas as pd
-
-    out: dict = {}
-    for robot in sorted(df["robot"].unique()):
-        r = {}
-        d = df[df["robot"] == robot]
-        for tag in ("exact", "linear"):
-            st = d[(d["experiment"] == "static") & (d["preset"] == "bright")]
-            if len(st):
-                per_trial_max = st.groupby("trial")[f"{tag}_error_m"].apply(lambda e: np.nanmax(np.abs(e)) if e.notna().any() else np.nan)
-                r[f"static_max_{tag}"] = float(per_trial_max.mean())
-                r[f"static_sd_{tag}"] = float(st[f"{tag}_error_m"].std(ddof=1))
-                r[f"static_found_{tag}"] = float(st[f"{tag}_found"].mean())
-            for preset in LIGHTING:
-                sp = d[(d["experiment"] == "static") & (d["preset"] == preset)]
-                if len(sp):
-                    r[f"preset_{preset}_max_{tag}"] = float(np.nanmax(np.abs(sp[f"{tag}_error_m"]))) if sp[f"{tag}_error_m"].notna().any() else math.nan
-                    r[f"preset_{preset}_mean_{tag}"] = float(np.nanmean(np.abs(sp[f"{tag}_error_m"]))) if sp[f"{tag}_error_m"].notna().any() else math.nan
-                    r[f"preset_{preset}_found_{tag}"] = float(sp[f"{tag}_found"].mean())
-            ss = d[d["experiment"] == "static_seeds"]
-            if len(ss):
-                e = ss[f"{tag}_error_m"]
-                r[f"seeds_max_{tag}"] = float(np.nanmax(np.abs(e))) if e.notna().any() else math.nan
-                r[f"seeds_sd_{tag}"] = float(e.std(ddof=1))
-                r[f"seeds_found_{tag}"] = float(ss[f"{tag}_found"].mean())
-                r["seeds_n"] = int(len(ss))
-            ut = d[d["experiment"].isin(["u_block", "t_block"])]
-            if len(ut):
-                r[f"ut_avg_{tag}"] = float(np.nanmean(np.abs(ut[f"{tag}_error_m"])))
-                r[f"ut_found_{tag}"] = float(ut[f"{tag}_found"].mean())
-            dy = d[d["experiment"] == "dynamic"]
-            if len(dy):
-                r[f"dynamic_avg_{tag}"] = float(np.nanmean(np.abs(dy[f"{tag}_error_m"])))
-                r[f"dynamic_found_{tag}"] = float(dy[f"{tag}_found"].mean())
-            stq = d[d["experiment"] == "stairs"]
-            for pose in sorted(stq["pose"].dropna().unique()) if len(stq) else []:
-                sp = stq[stq["pose"] == pose]
-                r[f"stairs_{pose}_rate_{tag}"] = float(sp[f"{tag}_recognised"].mean())
-                r[f"stairs_{pose}_n"] = int(len(sp))
-                r[f"stairs_{pose}_count_ok_{tag}"] = float((sp[f"{tag}_steps"] == sp["true_steps"]).mean())
-                r[f"stairs_{pose}_riser_err_med_{tag}"] = float(np.nanmedian(sp[f"{tag}_max_riser_err_m"]))
-                r[f"stairs_{pose}_tread_err_med_{tag}"] = float(np.nanmedian(sp[f"{tag}_max_tread_err_m"]))
-        r["time_median_ms"] = float(1000 * d["t_pipeline_s"].median())
-        pt = d["point_err_median_m"].dropna() if "point_err_median_m" in d else pd.Series(dtype=float)
-        r["point_err_median_m"] = float(pt.median()) if len(pt) else math.nan
-        out[robot] = r
-    out["calibration"] = [{"robot": c.robot, "emitter": c.emitter, "pose": c.pose, "angle_err_deg": c.angle_err_deg,
-                           "offset_err_mm": c.offset_err_mm, "rms_mm": 1000 * c.fit.rms, "points": c.fit.n_points,
-                           "views": c.fit.n_views,
-                           "linear_k_mm_per_px": 1000 * c.linear.k_m_per_px if c.linear else math.nan,
-                           "linear_rms_mm": 1000 * c.linear.rms_m if c.linear else math.nan} for c in cals]
-    return out
+def _calibration_rows(pipes: dict) -> list[dict]:
+    cals = [pipes["model"].laser] + [p.stair for p in pipes.values()]
+    rows = []
+    for c in cals:
+        rows.append({"experiment": "calibration", "robot": c.robot, "emitter": c.emitter, "pose": c.pose,
+                     "angle_err_deg": c.angle_err_deg, "offset_err_mm": c.offset_err_mm, "rms_mm": 1000 * c.fit.rms,
+                     "points": c.fit.n_points, "views": c.fit.n_views,
+                     "linear_k_mm_per_px": 1000 * c.linear.k_m_per_px if c.linear else math.nan,
+                     "linear_rms_mm": 1000 * c.linear.rms_m if c.linear else math.nan,
+                     "outcome": "ok", "success": True, "abs_error_m": c.offset_err_mm / 1000.0})
+    return rows
 
 
-def render_markdown(summary: dict, args_text: str) -> str:
-    robots = [r for r in ("mecanum_robot", "wheelchair") if r in summary]
-    names = {"mecanum_robot": "small robot", "wheelchair": "wheelchair"}
-    head = "| Metric | Paper | " + " | ".join(f"{names[r]}: exact | {names[r]}: linear (eqs. 1-2, 7-15)" for r in robots) + " |"
-    sep = "|" + "---|" * (2 + 2 * len(robots))
-    rows = [head, sep]
-
-    def row(label, paper, key, fmt=_cm, extra=None):
-        cells = []
-        for r in robots:
-            for tag in ("exact", "linear"):
-                v = summary[r].get(f"{key}_{tag}") if key else None
-                cells.append(fmt(v) if v is not None else "n/a")
-        if extra:
-            cells = extra
-        rows.append(f"| {label} | {paper} | " + " | ".join(cells) + " |")
-
-    pct = lambda v: "n/a" if v is None or not math.isfinite(v) else f"{100 * v:.0f}%"  # noqa: E731
-    row("Static obstacle error, max (mean over 3 trials of the largest error across distances)",
-        "0.8 cm max (3 trials)", "static_max")
-    row("Static obstacle error, SD over the 3 trials", "SD 0.12 cm", "static_sd")
-    n_seeds = summary[robots[0]].get("seeds_n", 0) if robots else 0
-    row(f"Static obstacle error, max over {n_seeds} random seeds", "-", "seeds_max")
-    row(f"Static obstacle error, SD over {n_seeds} random seeds", "-", "seeds_sd")
-    for preset in LIGHTING:
-        row(f"Static, {preset.replace('_', ' ')} preset: max error (3 trials)", "robust to illumination, green floor" if preset != "bright" else "-",
-            f"preset_{preset}_max")
-        row(f"Static, {preset.replace('_', ' ')} preset: obstacle found", "-", f"preset_{preset}_found", fmt=pct)
-    row("U-/T-shaped obstacle error, mean |error| (3 trials)", "0.42 cm avg (3 trials)", "ut_avg")
-    row("Dynamic obstacle error, mean |error| (3 trials x 6 frames)", "0.11 cm avg (constant distance)", "dynamic_avg")
-    row("Obstacle classification (CNN)", "88% (44/50) small robot; 75% (15/20) wheelchair", None,
-        extra=["not yet measured"] * (2 * len(robots)))
-    for pose in ("model", "along_flight"):
-        row(f"Stair recognition rate, stair laser pose `{pose}` (count right, every riser and tread within 1 cm)",
-            "80% (4/5 steps), wheelchair", f"stairs_{pose}_rate", fmt=pct)
-        row(f"Stair step count right, pose `{pose}`", "-", f"stairs_{pose}_count_ok", fmt=pct)
-    cells = []
-    for r in robots:
-        cells += [f"{summary[r]['time_median_ms']:.2f} ms", "(same stripe)"]
-    rows.append(f"| Processing time per frame (extraction + triangulation + obstacles/stairs, median, 1 process) | "
-                f"45 ms small robot; 50 ms wheelchair | " + " | ".join(cells) + " |")
-    cal = ["", "## Laser-plane calibration (calibrated plane vs the model's plane)", "",
-           "| robot | laser | pose | angle error | offset error | fit RMS | points | views | linear T_max/t_m | linear height RMS |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
-    for c in summary["calibration"]:
-        cal.append(f"| {c['robot']} | {c['emitter']} | {c['pose']} | {c['angle_err_deg']:.4f} deg | {c['offset_err_mm']:.3f} mm | "
-                   f"{c['rms_mm']:.3f} mm | {c['points']} | {c['views']} | {c['linear_k_mm_per_px']:.4f} mm/px | {c['linear_rms_mm']:.2f} mm |")
-    notes = [
-        "", "## Notes", "",
-        "* Error = measured - true distance of the obstacle's front (base x, the robot's forward axis).",
-        "  'exact' = camera ray intersected with the calibrated laser plane; 'linear' = the paper's eqs. 1-2 / 7-9",
-        "  (obstacles) and 10-15 (stairs, eq. 15 corrected to S_n = (T_n - T_{n+1}) L / H), with its floor reference row",
-        "  and T_max/t_m fitted on the same calibration images and H, L from the rig.",
-        "* Every random draw (noise, speckle, scene jitter) comes from SeedSequence(run seed, experiment, robot, index).",
-        "* The CNN classification rows belong to a later issue and are not measured.",
-        f"* Command: `wheelsim table3 {args_text}`",
-    ]
-    return "\n".join(["# Tables 3-4: line-laser measurement rows (simulation)", ""] + rows + cal + notes) + "\n"
+def _judge(rec: dict) -> dict:
+    """The gate's per-frame columns: ``outcome``, ``success``, ``abs_error_m`` (exact triangulation)."""
+    if rec["experiment"] == "stairs":
+        ok = bool(rec["exact_recognised"])
+        return {"outcome": "recognised" if ok else ("miscounted" if rec["exact_steps"] else "missed"),
+                "success": ok, "abs_error_m": float(rec["exact_max_riser_err_m"])}
+    err = rec["exact_error_m"]
+    if not rec["exact_found"]:
+        return {"outcome": "missed", "success": False, "abs_error_m": math.nan}
+    ok = abs(err) <= SUCCESS_TOL_M
+    return {"outcome": "ok" if ok else "off", "success": bool(ok), "abs_error_m": abs(float(err))}
 
 
-def plot_errors(df, path: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    robots = [r for r in ("mecanum_robot", "wheelchair") if r in set(df["robot"])]
-    fig, axes = plt.subplots(1, max(1, len(robots)), figsize=(6 * max(1, len(robots)), 4), squeeze=False)
-    for ax, robot in zip(axes[0], robots):
-        d = df[(df["robot"] == robot) & (df["experiment"].isin(["static", "static_seeds"]))]
-        for tag, mk in (("exact", "o"), ("linear", "x")):
-            for preset, col in (("bright", "C0"), ("dark", "C1"), ("green_floor", "C2")):
-                s = d[(d["preset"] == preset) & (d["experiment"] == "static")]
-                if len(s):
-                    ax.plot(100 * s["true_distance_m"], 100 * s[f"{tag}_error_m"], mk, color=col, alpha=0.7,
-                            label=f"{tag}, {preset} (3 trials)")
-            s = d[d["experiment"] == "static_seeds"]
-            if len(s):
-                ax.plot(100 * s["true_distance_m"], 100 * s[f"{tag}_error_m"], mk, color="0.5", alpha=0.5,
-                        label=f"{tag}, random seeds")
-        ax.axhline(0.8, color="r", lw=0.8, ls="--", label="paper max 0.8 cm")
-        ax.axhline(-0.8, color="r", lw=0.8, ls="--")
-        ax.set_xlabel("true distance to the obstacle front (cm, base x)")
-        ax.set_ylabel("distance error (cm)")
-        ax.set_title(robot)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=6)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+#: Wall-clock columns: kept out of records.parquet (identical across runs) and written to timings.parquet.
+TIMING_COLUMNS = ("t_pipeline_s",)
 
 
-def run_table3(out: Path, seed: int = 0, trials: int = 3, seeds: int = 20, flights: int = 20,
-               robots=("mecanum_robot", "wheelchair"), progress: bool = True, args_text: str = "") -> dict:
-    """Run every experiment and write table3.md, records.parquet, error_vs_distance.png, summary.json."""
-    import pandas as pd
+@dataclass(frozen=True)
+class Table3Experiment:
+    """The Table 3-4 line-laser experiment for the shared runner (picklable)."""
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    say = print if progress else (lambda *a, **k: None)
-    pipes = build_pipelines(robots, seed)
-    cals = []
-    for robot in robots:
-        for pose, p in pipes[robot].items():
-            if pose == "model":
-                cals.append(p.laser)
-            cals.append(p.stair)
-    say(f"calibrated {len(cals)} lasers in {time.perf_counter() - t0:.0f} s")
-    recs = []
-    for robot in robots:
-        p = pipes[robot]["model"]
-        for name, fn in (("static", lambda: run_static(p, seed, trials, seeds)), ("U/T", lambda: run_ut(p, seed, trials)),
-                         ("dynamic", lambda: run_dynamic(p, seed, trials))):
-            t1 = time.perf_counter()
-            recs += fn()
-            say(f"{robot}: {name} done in {time.perf_counter() - t1:.0f} s")
-        for pose, pp in pipes[robot].items():
-            t1 = time.perf_counter()
-            recs += run_stairs(pp, seed, flights, pose)
-            say(f"{robot}: stairs ({pose}) done in {time.perf_counter() - t1:.0f} s")
-    df = pd.DataFrame.from_records(recs)
-    summary = summarise(df, cals)
-    files = {"records": out / "records.parquet", "markdown": out / "table3.md", "plot": out / "error_vs_distance.png",
-             "summary": out / "summary.json"}
-    df.to_parquet(files["records"], index=False)
-    files["markdown"].write_text(render_markdown(summary, args_text))
-    plot_errors(df, files["plot"])
-    manifest = {"seed": seed, "trials": trials, "seeds": seeds, "flights": flights, "robots": list(robots),
-                "wall_s": time.perf_counter() - t0, "frames": int(len(df)), "summary": summary,
-                "rigs": {r: pipes[r]["model"].rig.source for r in robots}}
-    try:
-        import mujoco
-        manifest["mujoco"] = mujoco.__version__
-    except Exception:  # noqa: BLE001
-        pass
-    files["summary"].write_text(json.dumps(manifest, indent=2, default=float))
-    return {"files": files, "summary": summary, "df": df}
+    laser_tasks: tuple[LaserTask, ...]
+    run_seed: int = 0
+    name: str = "table3"
+
+    def tasks(self) -> tuple[LaserTask, ...]:
+        return self.laser_tasks
+
+    def n_rows(self, t: LaserTask) -> int:
+        s = ROBOT_SETUP[t.robot]
+        if t.kind == "calibration":
+            return 3
+        if t.kind == "static":
+            return len(t.distances_m or s["static"]) * t.trials
+        if t.kind in ("u_block", "t_block"):
+            return len(t.distances_m or s["ut"]) * t.trials
+        if t.kind == "dynamic":
+            return t.trials * t.frames
+        return t.count
+
+    def key_payload(self, t: LaserTask) -> dict:
+        return {"experiment": self.name, "task": t.model_dump(mode="json"), "setup": ROBOT_SETUP[t.robot],
+                "lighting": LIGHTING, "tol_m": SUCCESS_TOL_M}
+
+    def task_columns(self, t: LaserTask) -> dict:
+        return {"row_key": t.row, "kind": t.kind, "task_robot": t.robot}
+
+    def run_task(self, t: LaserTask, sinks=(), key: str = "") -> list[dict]:
+        try:
+            pipes = _pipelines_for(t.robot, self.run_seed)
+        except Exception as exc:
+            raise SetupFailure(f"{t.id}: calibration failed: {type(exc).__name__}: {exc}") from exc
+        seed, p = self.run_seed, pipes["model"]
+        try:
+            if t.kind == "calibration":
+                recs = _calibration_rows(pipes)
+            elif t.kind == "static":
+                recs = run_static(p, seed, t.trials, t.preset, distances=t.distances_m)
+            elif t.kind == "static_seeds":
+                recs = run_static_seeds(p, seed, t.count)
+            elif t.kind in ("u_block", "t_block"):
+                recs = run_ut(p, seed, t.trials, kinds=(t.kind,), distances=t.distances_m)
+            elif t.kind == "dynamic":
+                recs = run_dynamic(p, seed, t.trials, frames=t.frames)
+            else:
+                recs = run_stairs(pipes[t.pose], seed, t.count, t.pose)
+        except Exception as exc:  # a measurement that raises: error rows (persisted, like a frame error)
+            return error_rows(t.id, self.n_rows(t), exc)
+        rows = []
+        for i, rec in enumerate(recs):
+            judged = {} if t.kind == "calibration" else _judge(rec)
+            rows.append({"scenario_id": t.id, "frame_index": i, **rec, **judged, "error": ""})
+        return rows
+
+
+def run_table3(out, tasks: tuple[LaserTask, ...], seed: int = 0, workers: int = 1, progress: bool = True,
+               report=None):
+    """Run (or resume) the tasks through the shared runner; returns the rows (timings included)."""
+    from benchmarks.runner import run
+
+    return run(Table3Experiment(tuple(tasks), seed), out, workers=workers, progress=progress, report=report)

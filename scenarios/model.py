@@ -222,6 +222,18 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
 CATALOGUE_DIR = Path(__file__).resolve().parent / "catalogue"
 
 
+def read_yaml(path: Path):
+    """The parsed YAML of a catalogue file; WheelsimError naming the file when it cannot be read."""
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise WheelsimError(f"{path}: cannot read scenario catalogue ({exc.strerror})") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise WheelsimError(f"{path}: not valid YAML: {exc}") from None
+
+
 def catalogue_path(name: str) -> Path:
     """Path of a built-in catalogue (``table1``, ``negatives``) or of a YAML file given by path."""
     p = Path(name)
@@ -233,14 +245,7 @@ def catalogue_path(name: str) -> Path:
 def load_catalogue(path: str | Path) -> tuple[Scenario, ...]:
     """Load a YAML catalogue ``{scenarios: [...]}``; errors name the file and the field."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise WheelsimError(f"{path}: cannot read scenario catalogue ({exc.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise WheelsimError(f"{path}: not valid YAML: {exc}") from None
+    data = read_yaml(path)
     if not isinstance(data, dict) or "scenarios" not in data:
         raise WheelsimError(f"{path}: expected a mapping with a top-level 'scenarios' list")
     try:

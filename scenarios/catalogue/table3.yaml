@@ -1,0 +1,24 @@
+# The second paper's Table 3-4 line-laser rows as tasks (scenarios/laser.py; geometry per robot in
+# benchmarks/table3.py ROBOT_SETUP). Counts are the paper's protocol: 3 trials per distance; the
+# randomised cases (static_seeds, stairs) are beyond the paper. `wheelsim table3 --quick` scales them down.
+tasks:
+  - {id: cal_mecanum_robot, robot: mecanum_robot, kind: calibration, row: calibration}
+  - {id: static_mecanum_robot_bright, robot: mecanum_robot, kind: static, row: static, preset: bright, trials: 3}
+  - {id: static_mecanum_robot_dark, robot: mecanum_robot, kind: static, row: static, preset: dark, trials: 3}
+  - {id: static_mecanum_robot_green_floor, robot: mecanum_robot, kind: static, row: static, preset: green_floor, trials: 3}
+  - {id: static_seeds_mecanum_robot, robot: mecanum_robot, kind: static_seeds, row: static_seeds, count: 20}
+  - {id: u_block_mecanum_robot, robot: mecanum_robot, kind: u_block, row: ut, trials: 3}
+  - {id: t_block_mecanum_robot, robot: mecanum_robot, kind: t_block, row: ut, trials: 3}
+  - {id: dynamic_mecanum_robot, robot: mecanum_robot, kind: dynamic, row: dynamic, trials: 3, frames: 6}
+  - {id: stairs_mecanum_robot_model, robot: mecanum_robot, kind: stairs, row: stairs, pose: model, count: 20}
+  - {id: stairs_mecanum_robot_along_flight, robot: mecanum_robot, kind: stairs, row: stairs, pose: along_flight, count: 20}
+  - {id: cal_wheelchair, robot: wheelchair, kind: calibration, row: calibration}
+  - {id: static_wheelchair_bright, robot: wheelchair, kind: static, row: static, preset: bright, trials: 3}
+  - {id: static_wheelchair_dark, robot: wheelchair, kind: static, row: static, preset: dark, trials: 3}
+  - {id: static_wheelchair_green_floor, robot: wheelchair, kind: static, row: static, preset: green_floor, trials: 3}
+  - {id: static_seeds_wheelchair, robot: wheelchair, kind: static_seeds, row: static_seeds, count: 20}
+  - {id: u_block_wheelchair, robot: wheelchair, kind: u_block, row: ut, trials: 3}
+  - {id: t_block_wheelchair, robot: wheelchair, kind: t_block, row: ut, trials: 3}
+  - {id: dynamic_wheelchair, robot: wheelchair, kind: dynamic, row: dynamic, trials: 3, frames: 6}
+  - {id: stairs_wheelchair_model, robot: wheelchair, kind: stairs, row: stairs, pose: model, count: 20}
+  - {id: stairs_wheelchair_along_flight, robot: wheelchair, kind: stairs, row: stairs, pose: along_flight, count: 20}
