@@ -165,6 +165,8 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False, sinks
     return rows, kept
 
 
-def run_sweep(cfg: SweepConfig, out: Path, progress: bool = True, sinks=(), report=None) -> pd.DataFrame:
+def run_sweep(cfg: SweepConfig, out: Path, progress: bool = True, sinks=(), report=None, backend: str = "local",
+              address: str | None = None) -> pd.DataFrame:
     """Run (or resume) the sweep into ``out/shards`` and return all rows in catalogue order."""
-    return run(cfg, out, workers=cfg.workers, sinks=sinks, progress=progress, report=report)
+    return run(cfg, out, workers=cfg.workers, sinks=sinks, progress=progress, report=report, backend=backend,
+               address=address)

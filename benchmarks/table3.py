@@ -525,8 +525,9 @@ class Table3Experiment:
 
 
 def run_table3(out, tasks: tuple[LaserTask, ...], seed: int = 0, workers: int = 1, progress: bool = True,
-               report=None):
+               report=None, backend: str = "local", address: str | None = None):
     """Run (or resume) the tasks through the shared runner; returns the rows (timings included)."""
     from benchmarks.runner import run
 
-    return run(Table3Experiment(tuple(tasks), seed), out, workers=workers, progress=progress, report=report)
+    return run(Table3Experiment(tuple(tasks), seed), out, workers=workers, progress=progress, report=report,
+               backend=backend, address=address)

@@ -29,7 +29,7 @@ stamp=".venv/.wheelsim-installed-$(sha256sum pyproject.toml | cut -c1-16)"
 if [ ! -f "$stamp" ]; then
   echo "[setup] installing wheelsim and its dependencies into .venv (first run takes a few minutes)"
   # torch is pinned in pyproject.toml (torch==2.13.0): the CPU build, not the multi-GB CUDA one.
-  if ! .venv/bin/python -m pip install -q -e ".[test]" >.venv/pip-install.log 2>&1; then
+  if ! .venv/bin/python -m pip install -q -e ".[test,ray]" >.venv/pip-install.log 2>&1; then
     grep -v 'is ignored: it is neither' .venv/pip-install.log | tail -40; echo "[setup] pip install failed (log: .venv/pip-install.log)"; exit 1
   fi
   rm -f .venv/.wheelsim-installed-*

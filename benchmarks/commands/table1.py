@@ -6,6 +6,7 @@ from pathlib import Path
 import sys
 import time
 
+from benchmarks.commands._options import add_backend_arguments
 from core.errors import WheelsimError
 
 QUICK_SCALE = 0.2  # 3 of 15 and 6 of 30 frames per row
@@ -23,6 +24,7 @@ def add_sweep_arguments(p) -> None:
     p.add_argument("--catalogue", action="append", default=None,
                    help="catalogue(s) to run (default: table1 and negatives)")
     p.add_argument("--no-progress", action="store_true")
+    add_backend_arguments(p)
     p.add_argument("--rerun", metavar="FILE.rrd", default=None,
                    help="also record the run for the Rerun viewer (open with `wheelsim view FILE.rrd`)")
     p.add_argument("--rerun-only", choices=["all", "failures"], default="all",
@@ -90,7 +92,8 @@ def run(args) -> int:
     out = Path(args.out)
     t0 = time.perf_counter()
     rep = RunReport()
-    df = run_sweep(cfg, out, progress=not args.no_progress, sinks=sinks, report=rep)
+    df = run_sweep(cfg, out, progress=not args.no_progress, sinks=sinks, report=rep, backend=args.backend,
+                   address=args.address)
     wall = time.perf_counter() - t0
     col = lambda c: float(df[c].sum()) if c in df else 0.0  # noqa: E731 (all-error runs lack timings)
     timing = {"wall_s": wall, "frames": int(len(df)), "workers": cfg.workers, "render_s": col("t_render_s"),

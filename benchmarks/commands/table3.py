@@ -7,6 +7,7 @@ from pathlib import Path
 import sys
 import time
 
+from benchmarks.commands._options import add_backend_arguments
 from core.errors import WheelsimError
 
 
@@ -27,6 +28,7 @@ def register(sub) -> None:
     p.add_argument("--quick", action="store_true", help="1 trial, 4 seeds, 4 flights (a smoke run)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     p.add_argument("--no-progress", action="store_true")
+    add_backend_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -68,7 +70,8 @@ def run(args) -> int:
         raise WheelsimError(f"--workers: expected a positive count, got {workers}")
     t0 = time.perf_counter()
     rep = RunReport()
-    df = run_table3(Path(args.out), tasks, seed=args.seed, workers=workers, progress=not args.no_progress, report=rep)
+    df = run_table3(Path(args.out), tasks, seed=args.seed, workers=workers, progress=not args.no_progress, report=rep,
+                    backend=args.backend, address=args.address)
     wall = time.perf_counter() - t0
     res = write_table3_report(Path(args.out), df, args.seed, " ".join(sys.argv[2:]), wall, tasks)
     files = res["files"]

@@ -87,8 +87,13 @@ def _task(args) -> tuple[str, list[dict], str]:
 
 
 def run(exp: Experiment, out: Path, workers: int = 1, sinks: Sequence = (), progress: bool = True,
-        report: RunReport | None = None) -> pd.DataFrame:
+        report: RunReport | None = None, backend: str = "local", address: str | None = None,
+        batch: int = 1) -> pd.DataFrame:
     """Run (or resume) ``exp`` into ``out/shards`` and return all rows in task order.
+
+    Args:
+        backend: ``local`` (a process pool of ``workers``; 1 = in this process) or ``ray``
+            (:mod:`benchmarks.runner.ray_backend`, at ``address``; ``batch`` tasks per Ray task).
 
     Raises:
         WheelsimError: duplicate task ids, a run directory that another process is writing.
@@ -144,7 +149,13 @@ def run(exp: Experiment, out: Path, workers: int = 1, sinks: Sequence = (), prog
                 bar.update(len(rows))
 
         by_id = {t.id: t for t in tasks}
-        if todo and workers > 1:
+        if backend not in ("local", "ray"):
+            raise WheelsimError(f"--backend: expected local or ray, got {backend!r}")
+        if todo and backend == "ray":
+            from benchmarks.runner.ray_backend import run_on_ray
+
+            run_on_ray(exp, todo, sinks, keys, finish, address=address, batch=batch, num_cpus=workers)
+        elif todo and workers > 1:
             env = {k: v for k, v in os.environ.items() if k in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "OMP_NUM_THREADS")}
             ctx = mp.get_context("spawn")  # EGL contexts do not survive fork
             with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,

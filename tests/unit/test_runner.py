@@ -33,6 +33,7 @@ class Toy:
     fail_setup: tuple = ()
     die: tuple = ()
     scale: float = 1.0
+    sleep_s: float = 0.0
 
     def tasks(self):
         return self.items
@@ -51,6 +52,10 @@ class Toy:
             raise SetupFailure(f"{t.id}: no GL")
         if t.id in self.die:
             os._exit(3)  # the worker process dies (OOM killer, segfault in a native library)
+        if self.sleep_s:
+            import time
+
+            time.sleep(self.sleep_s)
         g = rng(self.run_seed, t.id)
         return [{"scenario_id": t.id, "frame_index": i, "outcome": "ok", "x": float(g.random()) * self.scale}
                 for i in range(t.frames)]
