@@ -9,37 +9,20 @@ Run it inside a loopback-only network namespace (``unshare -n``) so Ray never le
 
 from __future__ import annotations
 
-import json
-import os
 from pathlib import Path
-import platform
-import subprocess
 import tempfile
 import time
 
+from benchmarks.perf._record import write
+
 IDS = ["t1_r04_indoor_asc_30_0.8", "t1_r19_van_0_1.8", "t1_r10_outdoor_asc_0_0.5", "neg_stairs_up"]
-
-
-def _machine() -> dict:
-    cpu = ""
-    try:
-        cpu = next(l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                                cwd=Path(__file__).resolve().parents[2]).stdout.strip()
-    except OSError:
-        commit = ""
-    return {"commit": commit, "cpu": cpu or platform.processor(), "cores": os.cpu_count(),
-            "loadavg": os.getloadavg()}
 
 
 def main(argv: list[str]) -> int:
     import argparse
 
     ap = argparse.ArgumentParser(prog="wheelsim bench ray")
-    ap.add_argument("--json", default="runs/bench/ray.json", help="where to write the figures")
+    ap.add_argument("--json", default=None, help="where to write the figures (default runs/bench/ray.json)")
     args = ap.parse_args(argv)
     from benchmarks.runner import run as run_experiment
     from benchmarks.sweep import SweepConfig
@@ -61,10 +44,5 @@ def main(argv: list[str]) -> int:
     print(f"sweep of {len(scen)} scenarios x 3 frames (fresh run directories; Ray start-up included)")
     for k, v in figures.items():
         print(f"  {k:8s} {v:6.2f} frames/s   x{v / base:.2f} of local_1")
-    m = _machine()
-    print(f"machine: {m['cpu']} ({m['cores']} cores), load {m['loadavg'][0]:.2f}, commit {m['commit']}")
-    out = Path(args.json)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"bench": "ray", **m, "frames_per_s": figures}, indent=2))
-    print(f"figures: {out}")
+    write("ray", {"frames_per_s": figures, "scenarios": list(IDS), "frames_each": 3}, args.json)
     return 0

@@ -31,6 +31,7 @@ def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(prog="wheelsim bench render")
     ap.add_argument("--frames", type=int, default=150)
     ap.add_argument("--condition", default="indoor")
+    ap.add_argument("--json", default=None, help="where to write the figures (default runs/bench/render.json)")
     args = ap.parse_args(argv)
 
     from scenarios.model import catalogue_path, load_catalogue
@@ -74,4 +75,9 @@ def main(argv: list[str]) -> int:
     print(f"depth+noise+cloud       {med['depth']:7.1f} frames/s   ratio {med['depth'] / med['raw']:.2f} (target >= 0.80)")
     print(f"rgbd+noise+cloud        {med['rgbd']:7.1f} frames/s   ratio {med['rgbd'] / med['raw']:.2f}")
     print(f"noise model alone       {1e3 / med['noise']:7.2f} ms/frame")
+    from benchmarks.perf._record import write
+
+    write("render", {"fps": med, "ratio_depth_pipeline": med["depth"] / med["raw"],
+                     "ratio_rgbd_pipeline": med["rgbd"] / med["raw"], "scene": scenario.id,
+                     "condition": args.condition, "frames": args.frames}, args.json)
     return 0
