@@ -40,11 +40,11 @@ import zlib
 
 import numpy as np
 
-from perception.laser_geometry import Plane, PlaneCalibration, TargetView, calibrate_laser_plane, triangulate
-from perception.laser_measure import (LinearLaserModel, ObstacleParams, StairParams, calibrate_linear_model,
-                                      measure_obstacles, measure_obstacles_linear, measure_stairs,
-                                      measure_stairs_linear)
-from perception.laser_stripe import GREEN_532, STAIR_532, StripeParams, extract_stripe
+from perception.laser import Plane, PlaneCalibration, TargetView, calibrate_laser_plane, triangulate
+from perception.laser import (LinearLaserModel, ObstacleParams, StairParams, calibrate_linear_model,
+                              measure_obstacles, measure_obstacles_linear, measure_stairs,
+                              measure_stairs_linear)
+from perception.laser import GREEN_532, STAIR_532, StripeParams, extract_stripe
 from core.frame import invert_transform, transform_points
 
 #: The paper's values (seed 001, Tables 3 and 4). Units as printed.
@@ -173,7 +173,7 @@ def calibrate(rig, emitter: str, seed: int, camera=None, lighting: str = "bright
         target = Plane.from_point_normal(T_cb[:3, :3] @ c + T_cb[:3, 3], T_cb[:3, :3] @ n, "cam")
         views.append(TargetView(prof, target, region, board.name))
         if prof.ok:
-            from perception.laser_geometry import intersect_rays, pixel_rays
+            from perception.laser import intersect_rays, pixel_rays
 
             ui = np.clip(np.round(prof.u).astype(int), 0, intr.width - 1)
             vi = np.clip(np.round(prof.v).astype(int), 0, intr.height - 1)

@@ -45,9 +45,9 @@ def main(argv: list[str]) -> int:
 
     cv2.setNumThreads(1)
     from benchmarks.table3 import ROBOT_SETUP, true_plane_cam
-    from perception.laser_geometry import triangulate
-    from perception.laser_measure import measure_obstacles, measure_stairs
-    from perception.laser_stripe import GREEN_532, STAIR_532, extract_stripe
+    from perception.laser import triangulate
+    from perception.laser import measure_obstacles, measure_stairs
+    from perception.laser import GREEN_532, STAIR_532, extract_stripe
     from scenarios.model import StairsSpec
     from sim.laser import LaserCamera
     from sim.laser_scene import build_laser_scene, capture, load_rig, stair_laser_along_flight

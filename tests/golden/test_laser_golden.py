@@ -15,9 +15,8 @@ import numpy as np
 import pytest
 
 from benchmarks.table3 import calibrate, true_plane_cam
-from perception.laser_geometry import triangulate
-from perception.laser_measure import measure_obstacles, measure_obstacles_linear, measure_stairs, measure_stairs_linear
-from perception.laser_stripe import GREEN_532, STAIR_532, extract_stripe
+from perception.laser import (GREEN_532, STAIR_532, extract_stripe, measure_obstacles, measure_obstacles_linear,
+                              measure_stairs, measure_stairs_linear, triangulate)
 from scenarios.model import ObstacleSpec, StairsSpec
 from core.frame import invert_transform, transform_points
 from sim.laser import LaserCamera

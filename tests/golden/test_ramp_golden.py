@@ -13,8 +13,11 @@ import os
 import numpy as np
 import pytest
 
-from perception import ramp_pipeline, ramp_synth as rs
+from perception import ramp_synth as rs
 from perception.ramp import RampParams, detect_ramps
+from perception.ramp.normals import estimate_normals
+from perception.ramp.preprocess import prepare
+from perception.ramp.segment import cluster
 
 DEFAULT, PAPER = RampParams.default(), RampParams.paper()
 SLOPE_1_12 = math.degrees(math.atan(1 / 12))
@@ -22,8 +25,8 @@ SLOPE_1_12 = math.degrees(math.atan(1 / 12))
 
 def _cluster_share(sf, params):
     """Fraction of the ramp's grid cells that share a cluster with most of the floor's."""
-    prep = ramp_pipeline.prepare(sf.frame, params, None)
-    clusters = ramp_pipeline.cluster(prep, params)
+    prep = estimate_normals(prepare(sf.frame, params, None), params)
+    clusters = cluster(prep, params)
     h, w = prep.shape
     b = params.block_for(sf.frame.intrinsics.width)
     lab = sf.labels[b // 2::b, b // 2::b][:h, :w].reshape(-1)

@@ -11,9 +11,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from perception.laser_geometry import Plane, triangulate
-from perception.laser_measure import measure_obstacles, measure_stairs
-from perception.laser_stripe import GREEN_532, STAIR_532, StripeProfile, extract_stripe
+from perception.laser import (GREEN_532, STAIR_532, Plane, StripeProfile, extract_stripe, measure_obstacles,
+                              measure_stairs, triangulate)
 from core.errors import WheelsimError
 from core.frame import CameraIntrinsics
 
@@ -64,13 +63,27 @@ def test_noise_images_are_well_formed(seed, mean, sd):
     check_profile(p, (96, 64))
     pts = triangulate(p, INTR, PLANE)
     assert np.all(np.isfinite(pts.points))
+    # Each stage passes an upstream reason on unchanged; only with points does it judge for itself.
+    if not p.ok:
+        assert pts.reason == p.reason and len(pts) == 0
+    else:
+        assert pts.reason in ("", "rays_parallel_to_plane") and pts.ok == (pts.reason == "")
     m = measure_obstacles(pts, T_base_cam())
-    assert m.ok or m.reason
+    if not pts.ok:
+        assert m.reason == pts.reason and not m.obstacles and m.n_floor == 0
+    else:
+        assert m.reason in ("", "no_points_ahead")
+        assert m.reason == "" or (not m.obstacles and m.n_floor == 0)
+    assert m.ok == (m.reason == "")
     for o in m.obstacles:
         assert np.isfinite([o.distance_m, o.height_m, o.depth_m]).all() and o.depth_m >= 0
     s = measure_stairs(pts, T_base_cam())
-    assert s.ok or s.reason in ("no_stripe", "no_stairs", "no_points", "uniform_image", "saturated_image",
-                                "rays_parallel_to_plane")
+    if not pts.ok:
+        assert s.reason == pts.reason and not s.steps
+    else:
+        assert s.reason in ("", "no_stairs")
+        assert (s.reason == "") == (s.n_steps > 0)
+    assert s.ok == (s.reason == "")
 
 
 @SETTINGS
@@ -145,7 +158,7 @@ def test_plane_offset_is_non_negative_and_normal_unit(n, d):
 @SETTINGS
 @given(seed=st.integers(0, 10_000), n=st.integers(0, 400))
 def test_random_point_sets_never_crash_the_measurements(seed, n):
-    from perception.laser_geometry import LaserPoints
+    from perception.laser import LaserPoints
 
     rng = np.random.default_rng(seed)
     P = rng.uniform(-2, 2, (n, 3))

@@ -99,11 +99,17 @@ def test_frames_of_garbage_depth(depth, preset):
     _check(res)
 
 
-@pytest.mark.parametrize("fill,reason", [(np.nan, "all_nan"), (np.inf, "all_nan"), (1e9, "too_few_points"),
-                                         (0.0, "all_nan"), (-1.0, "too_few_points")])
-def test_constant_frames(fill, reason):
-    res = detect_ramps(_frame(np.full((480, 640), fill, np.float32)), RampParams.default())
-    assert not res.detections and res.reason in (reason, "too_few_points", "all_nan")
+@pytest.mark.parametrize("fill,reason", [
+    (np.nan, "all_nan"), (np.inf, "all_nan"), (-np.inf, "all_nan"),  # no finite depth at all
+    (1e9, "too_few_points"), (0.0, "too_few_points"), (-1.0, "too_few_points"),  # finite, none within (0.05, tau]
+    (1e-30, "too_few_points"),
+    (3.0, "no_incline_cluster"),  # a fronto-parallel wall 3 m away: points, but no incline-like normal
+])
+@pytest.mark.parametrize("preset", PRESETS, ids=["default", "paper"])
+def test_constant_frames(fill, reason, preset):
+    res = detect_ramps(_frame(np.full((480, 640), fill, np.float32)), preset)
+    assert not res.detections
+    assert res.reason == reason
 
 
 def test_a_handful_of_points():

@@ -1,5 +1,7 @@
-"""The depth sensor model against its own formulas (Nguyen 2012) and determinism."""
+"""The depth sensor model against its own formulas (Nguyen 2012), determinism, and its stages as
+separate corruptors (switched off, replaced, the default composition unchanged)."""
 
+import hashlib
 import math
 
 import numpy as np
@@ -8,7 +10,10 @@ import pytest
 from scenarios.model import scenario_from_dict
 from sim.render import Renderer
 from sim.scene import build_scene, place_chair
-from sim.sensors import CONDITIONS, DepthNoise, DepthNoiseParams, axial_sigma, capture, params_for_condition
+from core.errors import WheelsimError
+from core.frame import CameraIntrinsics
+from sim.sensors import (CONDITIONS, DEFAULT_STAGES, STAGES, DepthNoise, DepthNoiseParams, DepthSample, axial_sigma,
+                         capture, params_for_condition)
 
 
 def _wall_depth(z_wall):
@@ -84,3 +89,144 @@ def test_incidence_term_grows_noise():
     p = DepthNoiseParams()
     assert axial_sigma(2.0, math.radians(60), p) > axial_sigma(2.0, 0.0, p)
     assert axial_sigma(2.0, 0.0, p) == pytest.approx(0.0012 + 0.0019 * 1.6**2)
+
+
+def _synthetic_scene():
+    """A clean depth image built from arithmetic only (no renderer, no transcendental functions):
+    a floor plane seen from above, a box 1.2 m away, a patch closer than the minimum range, a
+    region with no surface; and an RGB image with a dark patch."""
+    H, W = 480, 640
+    intr = CameraIntrinsics(W, H, 580.0, 580.0, 319.5, 239.5)
+    yt = (np.arange(H, dtype=np.float64)[:, None] - intr.cy) / intr.fy
+    den = 0.8 * yt + 0.3 + np.zeros((1, W))
+    z = np.where(den > 0.12, 1.0 / np.maximum(den, 1e-9), np.nan)
+    z = np.where(np.isfinite(z) & (z > 7.5), np.nan, z)
+    z[100:300, 250:400] = 1.2
+    z[20:90, 500:640] = 0.5
+    z[300:480, 0:120] = np.nan
+    rgb = np.full((H, W, 3), 128, np.uint8)
+    rgb[150:420, 420:600] = 5
+    return intr, z.astype(np.float32), rgb
+
+
+# sha256 of the noisy depth produced by the sensor model *before* its stages became separate
+# corruptors (commit 8814a40, fused DepthNoise.__call__): the default composition must give the
+# same bytes. (condition, bank seed, frame seed, with RGB) -> digest.
+REFERENCE_SHA256 = {
+    ("indoor", 7, 3, False): "e297b40e79db116c9e7da67ebf1c6af1e02fd6f1efecf60d06c59a1554d7f5ae",
+    ("indoor", 1, 0, True): "73312a780cbe9ef13b87ab80bcbcd9ee1eb70937be3f2624bb0a761745006dc1",
+    ("outdoor_evening", 7, 0, True): "ee81dd54fe485d4af6beebfc5815567a64cdc34c70ec37ccb5244817e4598259",
+    ("outdoor_noon", 1, 3, True): "e73cdb6feead7cdbe4cd7b3f7172923f67ef938c332f7f674f93b217daa32803",
+    ("snow_noon", 7, 3, False): "76d5c7db609b4d36ddd0acc6ed356fc184c826e59de24ecdec1e3a3e61e362d0",
+}
+
+
+@pytest.mark.parametrize("key", sorted(REFERENCE_SHA256))
+def test_default_composition_gives_the_original_bytes(key):
+    cond, bank_seed, frame_seed, with_rgb = key
+    intr, clean, rgb = _synthetic_scene()
+    noise = DepthNoise(intr, params_for_condition(cond), seed=bank_seed)
+    z = noise(clean, np.random.default_rng(frame_seed), rgb=rgb if with_rgb else None)
+    assert z.dtype == np.float32 and z.shape == clean.shape
+    assert hashlib.sha256(z.tobytes()).hexdigest() == REFERENCE_SHA256[key]
+
+
+def test_custom_parameters_and_seed_sequences_give_the_original_bytes():
+    intr, clean, rgb = _synthetic_scene()
+    p = DepthNoiseParams(min_range_m=1.5, max_range_m=3.0, noise_factor=1.7)
+    noise = DepthNoise(intr, p, seed=np.random.SeedSequence([5, 2]))
+    z = noise(clean, np.random.default_rng(np.random.SeedSequence([4, 4])), rgb=rgb)
+    assert hashlib.sha256(z.tobytes()).hexdigest() == "877af41b909c326e1c535539c4d3ad0172f646d57810691b095a2bb8b705d136"
+
+
+def test_the_default_stages_are_the_nine_in_physical_order():
+    assert DEFAULT_STAGES == ("range_gate", "projector_shadow", "edge_dropout", "incidence_dropout", "dark_dropout",
+                              "sunlight_dropout", "lateral_noise", "axial_noise", "disparity_quantise")
+    intr, clean, rgb = _synthetic_scene()
+    by_name = DepthNoise(intr, params_for_condition("outdoor_noon"), seed=3, stages=DEFAULT_STAGES)
+    by_callable = DepthNoise(intr, params_for_condition("outdoor_noon"), seed=3, stages=[STAGES[n] for n in DEFAULT_STAGES])
+    a = by_name(clean, np.random.default_rng(1), rgb=rgb)
+    b = by_callable(clean, np.random.default_rng(1), rgb=rgb)
+    c = DepthNoise(intr, params_for_condition("outdoor_noon"), seed=3)(clean, np.random.default_rng(1), rgb=rgb)
+    assert a.tobytes() == b.tobytes() == c.tobytes()
+
+
+def test_a_stage_switched_off():
+    intr, clean, rgb = _synthetic_scene()
+    no_sun = [n for n in DEFAULT_STAGES if n != "sunlight_dropout"]
+    # indoors the sunlight stage draws nothing and drops nothing: leaving it out changes no byte
+    a = DepthNoise(intr, params_for_condition("indoor"), seed=2)(clean, np.random.default_rng(0), rgb=rgb)
+    b = DepthNoise(intr, params_for_condition("indoor"), seed=2, stages=no_sun)(clean, np.random.default_rng(0), rgb=rgb)
+    assert a.tobytes() == b.tobytes()
+    # at noon it drops ~15 % of the pixels (and beyond 3 m more): without it more pixels return
+    p = params_for_condition("outdoor_noon")
+    sun = DepthNoise(intr, p, seed=2)(clean, np.random.default_rng(0))
+    off = DepthNoise(intr, p, seed=2, stages=no_sun)(clean, np.random.default_rng(0))
+    assert np.isfinite(off).mean() > np.isfinite(sun).mean() + 0.1
+    # without the range gate the patch closer than the minimum range returns
+    near = (slice(30, 80), slice(510, 630))
+    assert not np.isfinite(a[near]).any()
+    ungated = DepthNoise(intr, params_for_condition("indoor"), seed=2, stages=DEFAULT_STAGES[1:])(
+        clean, np.random.default_rng(0))
+    assert np.isfinite(ungated[near]).mean() > 0.9
+
+
+def test_noise_stages_switched_off_leave_the_quantised_clean_depth():
+    intr, clean, _ = _synthetic_scene()
+    p = DepthNoiseParams()
+    stages = [n for n in DEFAULT_STAGES if n not in ("lateral_noise", "axial_noise")]
+    z = DepthNoise(intr, p, seed=0, stages=stages)(clean, np.random.default_rng(0))
+    fbq = intr.fx * p.baseline_m / p.subpixel
+    box = (slice(130, 290), slice(260, 390))  # the box's face, 1.2 m away, away from its edges
+    assert np.isfinite(z[box]).all()
+    np.testing.assert_allclose(z[box], fbq / np.rint(fbq / 1.2), rtol=1e-6)
+    # without the quantisation too, the depth is the clean depth where it returns, NaN elsewhere
+    raw = DepthNoise(intr, p, seed=0, stages=stages[:-1])(clean, np.random.default_rng(0))
+    ok = np.isfinite(raw)
+    assert ok[box].all() and np.array_equal(raw[ok], clean[ok])
+    assert np.array_equal(ok, np.isfinite(z))
+
+
+def test_a_stage_replaced_by_a_callable():
+    intr, clean, _ = _synthetic_scene()
+    seen = []
+
+    def blackout_left_half(x: DepthSample, random_state):
+        seen.append(random_state)
+        m = np.zeros(x.clean.shape, bool)
+        m[:, : x.clean.shape[1] // 2] = True
+        return x.drop(m)
+
+    rng = np.random.default_rng(5)
+    p = DepthNoiseParams()
+    ref = DepthNoise(intr, p, seed=0, stages=["range_gate", "disparity_quantise"])(clean, rng)
+    z = DepthNoise(intr, p, seed=0, stages=["range_gate", blackout_left_half, "disparity_quantise"])(clean, rng)
+    assert seen == [rng]
+    assert np.isnan(z[:, :320]).all()
+    assert np.array_equal(z[:, 320:], ref[:, 320:], equal_nan=True) and np.isfinite(ref[:, 320:]).mean() > 0.3
+
+
+def test_stages_are_pure():
+    intr, clean, rgb = _synthetic_scene()
+    noise = DepthNoise(intr, params_for_condition("outdoor_noon"), seed=4)
+    x = DepthSample.start(clean, noise.bank, rgb)
+    before = {k: None if v is None else v.copy() for k, v in (("clean", x.clean), ("depth", x.depth),
+                                                             ("invalid", x.invalid), ("half", x.invalid_half))}
+    rng = np.random.default_rng(0)
+    for name in DEFAULT_STAGES:
+        y = STAGES[name](x, random_state=rng)
+        assert y is not x or name == "dark_dropout" and x.rgb is None
+        for k, v in (("clean", x.clean), ("depth", x.depth), ("invalid", x.invalid), ("half", x.invalid_half)):
+            assert (v is None) == (before[k] is None) and (v is None or np.array_equal(v, before[k], equal_nan=True)), \
+                (name, k)
+        x = y
+        before = {k: None if v is None else v.copy() for k, v in (("clean", x.clean), ("depth", x.depth),
+                                                                 ("invalid", x.invalid), ("half", x.invalid_half))}
+    assert x.final and np.isnan(clean).sum() == np.isnan(_synthetic_scene()[1]).sum()
+
+
+@pytest.mark.parametrize("bad", ["no_such_stage", 3, None])
+def test_unknown_stages_are_a_clear_error(bad):
+    intr, _, _ = _synthetic_scene()
+    with pytest.raises(WheelsimError, match="DepthNoise.stages"):
+        DepthNoise(intr, DepthNoiseParams(), seed=0, stages=["range_gate", bad])

@@ -6,9 +6,9 @@ import cv2
 import numpy as np
 import pytest
 
-from perception.laser_geometry import (LaserPoints, Plane, TargetView, calibrate_laser_plane, fit_plane, pixel_rays,
-                                       target_from_chessboard, triangulate)
-from perception.laser_stripe import StripeProfile
+from perception.laser.calibration import TargetView, calibrate_laser_plane, target_from_chessboard
+from perception.laser.geometry import LaserPoints, Plane, fit_plane, pixel_rays, triangulate
+from perception.laser.stripe import StripeProfile
 from core.errors import WheelsimError
 from core.frame import CameraIntrinsics
 

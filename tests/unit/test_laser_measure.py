@@ -7,11 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from perception.laser_geometry import LaserPoints
-from perception.laser_measure import (LinearLaserModel, ObstacleParams, StairMeasurement, StairStep,
-                                      calibrate_linear_model, measure_obstacles, measure_obstacles_linear,
-                                      measure_stairs, measure_stairs_linear)
-from perception.laser_stripe import StripeProfile
+from perception.laser.geometry import LaserPoints
+from perception.laser.linear import LinearLaserModel, calibrate_linear_model, measure_obstacles_linear, \
+    measure_stairs_linear
+from perception.laser.obstacles import ObstacleParams, measure_obstacles
+from perception.laser.stairs import StairMeasurement, StairStep, measure_stairs
+from perception.laser.stripe import StripeProfile
 from core.errors import WheelsimError
 
 

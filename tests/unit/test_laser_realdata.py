@@ -15,9 +15,9 @@ import cv2
 import numpy as np
 import pytest
 
-from perception.laser_geometry import Plane, TargetView, calibrate_laser_plane, target_from_chessboard, \
+from perception.laser import Plane, TargetView, calibrate_laser_plane, target_from_chessboard, \
     target_from_circle_grid, triangulate
-from perception.laser_stripe import GREEN_532, RED_650, extract_stripe
+from perception.laser import GREEN_532, RED_650, extract_stripe
 from core.frame import CameraIntrinsics
 
 REALDATA = Path(__file__).resolve().parents[2].parent / "shared" / "realdata"

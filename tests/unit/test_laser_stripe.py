@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from perception.laser_stripe import GREEN_532, RED_650, StripeParams, StripeProfile, excess_hsv, extract_stripe, rgb_to_hsv_cv
+from perception.laser.stripe import GREEN_532, RED_650, StripeParams, StripeProfile, excess_hsv, extract_stripe, rgb_to_hsv_cv
 from core.errors import WheelsimError
 
 H, W = 120, 200

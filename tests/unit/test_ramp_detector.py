@@ -171,7 +171,7 @@ def test_non_traversable_ramp_is_reported_and_not_cleared():
     paper = detect_ramps(sf.frame, DEFAULT.with_(profile="paper")).detections[0]
     assert set(paper.reasons) == {"too_steep", "too_narrow"}
     # nothing removed from the costmap cloud (the whole pre-processed cloud): it is an obstacle
-    from perception.ramp_pipeline import prepare
+    from perception.ramp.preprocess import prepare
 
     assert len(res.cleared_points) == int(prepare(sf.frame, DEFAULT, None).valid.sum())
     traversable = detect_ramps(rs.ramp_scene(slope_deg=4.0, width=1.2, run=1.5, distance=1.0).frame, DEFAULT)

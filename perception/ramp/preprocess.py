@@ -1,4 +1,4 @@
-"""Stages 1-2 of the incline detector: pre-processing, normals, clustering; and the orchestration.
+"""Pre-processing of the incline detector (Sec. III-A): :func:`prepare` and its record :class:`Prepared`.
 
 Organized input (a Frame, or an (H, W, 3) array) is processed on its pixel grid, which is what
 makes the detector fast: the grid *is* the neighbourhood structure, so no k-d tree is built, and
@@ -12,42 +12,33 @@ each stage is a handful of whole-array numpy/OpenCV operations on an 80 x 60 gri
 * Distance cut ``tau`` on the Euclidean range; outliers: a cell survives when at least
   ``outlier_min_support`` of its 4 grid neighbours lie within ``outlier_jump_rel`` of its range
   (isolated and flying points fail).
-* Normals of a depth image (a Frame): a plane ``n . X = 1`` seen by a pinhole camera has
-  *inverse depth linear in the pixel coordinates*, ``1/z = a x~ + b y~ + c`` with
-  ``x~ = (u - cx)/fx``, ``y~ = (v - cy)/fy`` and ``n = (a, b, c)``. So the inverse depth is
-  box-filtered (``cv2.boxFilter``, unnormalised, with a validity count so holes do not bias it),
-  its central differences ``normal_step`` cells either side give ``a`` and ``b``, and ``c``
-  follows: exact on planes, one channel, no cross products or eigen-decompositions.
-  Organized point arrays (any frame) use PCL's integral-image AVERAGE_3D_GRADIENT method instead:
-  box-filtered x, y, z and the cross product of the row and column central differences.
-  PCL's max-depth-change factor drops normals whose stencil crosses a depth discontinuity (one
-  dilation and one erosion with the stencil's cross-shaped kernel).
-* Connected components: ``cv2.connectedComponentsWithStats`` (8-connectivity) on a mask; the
-  edge-weighted region growing of ``segmentation="smoothness"`` builds the grid's neighbour pairs
-  with numpy slicing and labels them with ``scipy.sparse.csgraph.connected_components``.
 
-Unorganized input ((N, 3)) goes through the textbook path: voxel grid (centroid per voxel),
-statistical outlier removal and PCA normals over k nearest neighbours (scipy cKDTree), and
-connected components over the k-NN graph. It is slower and meant for files, not for streams.
+Unorganized input ((N, 3)) goes through the textbook path: voxel grid (centroid per voxel) and
+statistical outlier removal over k nearest neighbours (scipy cKDTree). It is slower and meant
+for files, not for streams.
+
+:class:`Prepared` also carries the cloud's topology (connected components and neighbour pairs on
+the grid or the k-NN graph) and the full-resolution pixels around grid cells, which the later
+stages (:mod:`perception.ramp.normals`, ``segment``, ``incline``, ``rectangle``) read.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
-import math
-import time
 
 import cv2
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
-from perception.ramp import RampDetectionResult, RampParams
 from core.errors import WheelsimError
+from core.frame import Frame
+from perception.ramp.params import RampParams
 
 MIN_POINTS = 30  # fewer usable downsampled points than this: "too_few_points"
-_K3 = np.ones((3, 3), np.uint8)
+
 
 
 @dataclass
@@ -68,8 +59,8 @@ class Prepared:
     knn_ok: np.ndarray | None = None  # (M, k) bool: neighbour within the linking radius
     link: float = 0.0  # linking radius (unorganized)
     src: tuple | None = None  # full-resolution source: ("depth", d, intr, s) or ("points", P, s)
-    t_prep: float = 0.0
-    t_normals: float = 0.0
+    rays: tuple | None = None  # depth grids: the block-centre ray factors (x~ (w,), y~ (h,)) float32
+    cloud64: np.ndarray | None = None  # unorganized clouds: (M, 3) float64 points (for the k-NN normals)
 
     @property
     def has_pixels(self) -> bool:
@@ -204,9 +195,6 @@ def _unit_up(up, source: str) -> np.ndarray:
 
 def prepare(obj, params: RampParams, up_cam) -> Prepared:
     """Pre-process a Frame or an array into a :class:`Prepared` (raises only for wrong types)."""
-    from core.frame import Frame
-
-    t0 = time.perf_counter()
     if isinstance(obj, Frame):
         up = _unit_up(obj.up_cam if up_cam is None else up_cam, "a Frame")
         prep = _grid_from_depth(obj.depth, obj.intrinsics, params, up)
@@ -224,7 +212,6 @@ def prepare(obj, params: RampParams, up_cam) -> Prepared:
     else:
         raise WheelsimError(
             f"detect_ramps: expected a core.frame.Frame or a numpy array (H, W, 3) or (N, 3), got {type(obj).__name__}")
-    prep.t_prep = time.perf_counter() - t0 - prep.t_normals
     return prep
 
 
@@ -292,84 +279,9 @@ def _grid_from_depth(depth, intr, params: RampParams, up) -> Prepared:
     np.multiply(z, xs[None, :], out=P3[0])
     np.multiply(z, ys[:, None], out=P3[1])
     P3[2] = z
-    t1 = time.perf_counter()
-    N3, nvalid = _normals_inverse_depth(z, valid, rr, xs, ys, s, intr, params)
-    prep = _finish_grid(P3, valid, rr, N3, nvalid, params, up)
-    prep.src = ("depth", d, intr, s)
-    prep.t_normals = time.perf_counter() - t1
-    return prep
-
-
-def _finish_grid(P3, valid, rr, N3, nvalid, params: RampParams, up) -> Prepared:
-    h, w = valid.shape
     M = h * w
-    N3f = N3.reshape(3, M)
-    cos_up = np.float32(up[0]) * N3f[0] + np.float32(up[1]) * N3f[1] + np.float32(up[2]) * N3f[2]
-    prep = Prepared(reason=None, up=up, P3=P3.reshape(3, M), valid=valid.reshape(-1),
-                    rng=np.where(valid, rr, np.float32(0.0)).reshape(-1), N3=N3f, nvalid=nvalid.reshape(-1),
-                    cos_up=cos_up, shape=(h, w))
-    if params.curvature_max < 1.0 / 3.0:
-        prep.curv = _grid_curvature(P3, valid, N3, params).reshape(-1)
-        prep.nvalid &= prep.curv <= params.curvature_max
-    return prep
-
-
-def _box(a: np.ndarray, k: int) -> np.ndarray:
-    return cv2.boxFilter(a, -1, (k, k), normalize=False, borderType=cv2.BORDER_CONSTANT)
-
-
-def _depth_change_ok(rr: np.ndarray, g: int, lim_rel: float) -> np.ndarray:
-    """(h-2g, w-2g) mask: the 4 stencil ends' ranges (g cells away along rows and columns)
-    within ``lim_rel * g`` of the centre's range; ``rr`` holds 0 where invalid. A dilation and
-    an erosion with the stencil's cross give the largest and smallest of them."""
-    h, w = rr.shape
-    kern = _stencil_kernel(g)
-    hi = cv2.dilate(rr, kern, borderType=cv2.BORDER_CONSTANT, borderValue=0)
-    lo = cv2.erode(rr, kern, borderType=cv2.BORDER_CONSTANT, borderValue=0)
-    lim = rr * np.float32(lim_rel * g)
-    ok = ((hi - rr) <= lim) & ((rr - lo) <= lim)
-    return ok[g:h - g, g:w - g]
-
-
-@lru_cache(maxsize=8)
-def _stencil_kernel(g: int) -> np.ndarray:
-    """Cross-shaped kernel: the centre and the 4 cells ``g`` away along rows and columns."""
-    k = np.zeros((2 * g + 1, 2 * g + 1), np.uint8)
-    k[g, g] = k[0, g] = k[-1, g] = k[g, 0] = k[g, -1] = 1
-    k.setflags(write=False)
-    return k
-
-
-def _normals_inverse_depth(z, valid, rr, xs, ys, s, intr, params: RampParams):
-    """Normals from the box-filtered inverse depth (see the module docstring)."""
-    h, w = valid.shape
-    k, g = int(params.normal_window), int(params.normal_step)
-    N3 = np.zeros((3, h, w), np.float32)
-    nvalid = np.zeros((h, w), bool)
-    if h <= 2 * g or w <= 2 * g:
-        return N3, nvalid
-    V = valid.astype(np.float32)
-    inv = np.divide(np.float32(1.0), z, out=np.zeros_like(z), where=valid)
-    C = _box(V, k)
-    Wm = _box(inv, k) / np.maximum(C, np.float32(1.0))
-    # a cell has a normal when its window and the 4 stencil ends' windows are half full
-    # (an erosion with the stencil's cross), and no stencil end jumps in range
-    ok = cv2.erode(((C >= np.float32(0.5 * k * k)) & valid).view(np.uint8), _stencil_kernel(g),
-                   borderType=cv2.BORDER_CONSTANT, borderValue=0)
-    ic = (slice(g, h - g), slice(g, w - g))
-    # a = d(1/z)/d(x~) = fx d(1/z)/du ; central difference over 2 g cells = 2 g s pixels
-    a = (Wm[g:h - g, 2 * g:] - Wm[g:h - g, : w - 2 * g]) * np.float32(intr.fx / (2 * g * s))
-    b = (Wm[2 * g:, g:w - g] - Wm[: h - 2 * g, g:w - g]) * np.float32(intr.fy / (2 * g * s))
-    c = Wm[ic] - a * xs[None, g:w - g] - b * ys[g:h - g, None]
-    nn2 = a * a + b * b + c * c
-    good = ok[ic].view(bool) & (nn2 > 0) & _depth_change_ok(rr, g, params.max_depth_change)
-    # The plane a X + b Y + c Z = 1 has normal (a, b, c) pointing away from the sensor: negate.
-    inv_n = np.divide(np.float32(-1.0), np.sqrt(nn2), out=np.zeros_like(nn2), where=good)
-    N3[0][ic] = a * inv_n
-    N3[1][ic] = b * inv_n
-    N3[2][ic] = c * inv_n
-    nvalid[ic] = good
-    return N3, nvalid
+    return Prepared(reason=None, up=up, P3=P3.reshape(3, M), valid=valid.reshape(-1), rng=rr.reshape(-1),
+                    shape=(h, w), src=("depth", d, intr, s), rays=(xs, ys))
 
 
 def _grid_from_points(pts, params: RampParams, up) -> Prepared:
@@ -401,63 +313,12 @@ def _grid_from_points(pts, params: RampParams, up) -> Prepared:
     rr = np.where(valid, rr, np.float32(0.0))
     P[~valid] = 0.0
     P3 = np.ascontiguousarray(np.moveaxis(P, 2, 0))
-    t1 = time.perf_counter()
-    N3, nvalid = _normals_gradient(P3, valid, rr, params)
-    prep = _finish_grid(P3, valid, rr, N3, nvalid, params, up)
-    prep.src = ("points", full, s)
-    prep.t_normals = time.perf_counter() - t1
-    return prep
-
-
-def _normals_gradient(P3, valid, rr, params: RampParams):
-    """PCL AVERAGE_3D_GRADIENT normals on a box-filtered organized cloud (any frame)."""
-    _, h, w = P3.shape
-    k, g = int(params.normal_window), int(params.normal_step)
-    N3 = np.zeros((3, h, w), np.float32)
-    nvalid = np.zeros((h, w), bool)
-    if h <= 2 * g or w <= 2 * g:
-        return N3, nvalid
-    C = _box(valid.astype(np.float32), k)
-    ok = C >= np.float32(0.5 * k * k)
-    Cm = np.maximum(C, np.float32(1.0))
-    M = [_box(np.ascontiguousarray(P3[i]), k) / Cm for i in range(3)]
-    ic = (slice(g, h - g), slice(g, w - g))
-    tx = [m[g:h - g, 2 * g:] - m[g:h - g, : w - 2 * g] for m in M]
-    ty = [m[2 * g:, g:w - g] - m[: h - 2 * g, g:w - g] for m in M]
-    n = [ty[1] * tx[2] - ty[2] * tx[1], ty[2] * tx[0] - ty[0] * tx[2], ty[0] * tx[1] - ty[1] * tx[0]]
-    nn = np.sqrt(n[0] ** 2 + n[1] ** 2 + n[2] ** 2)
-    facing = n[0] * M[0][ic] + n[1] * M[1][ic] + n[2] * M[2][ic]
-    good = ok[ic] & ok[g:h - g, 2 * g:] & ok[g:h - g, : w - 2 * g] & ok[2 * g:, g:w - g] & ok[: h - 2 * g, g:w - g]
-    good &= valid[ic] & (nn > 0)
-    good &= _depth_change_ok(rr, g, params.max_depth_change)
-    sgn = np.where(facing > 0, np.float32(-1.0), np.float32(1.0))
-    inv_n = np.where(good, sgn / np.where(good, nn, np.float32(1.0)), np.float32(0.0))
-    for i in range(3):
-        N3[i][ic] = n[i] * inv_n
-    nvalid[ic] = good
-    return N3, nvalid
-
-
-def _grid_curvature(P3, valid, N3, params: RampParams) -> np.ndarray:
-    """PCL-style surface variation n^T Cov n / tr(Cov) over the normal window (when enabled)."""
-    k = int(params.normal_window)
-    C = np.maximum(_box(valid.astype(np.float32), k), np.float32(1.0))
-    x, y, z = (np.ascontiguousarray(P3[i]) for i in range(3))
-    m = [_box(a, k) / C for a in (x, y, z)]
-    mom = {key: _box(np.ascontiguousarray(a), k) / C for key, a in (
-        ("xx", x * x), ("yy", y * y), ("zz", z * z), ("xy", x * y), ("xz", x * z), ("yz", y * z))}
-    nx, ny, nz = N3[0], N3[1], N3[2]
-    e2 = (nx * nx * mom["xx"] + ny * ny * mom["yy"] + nz * nz * mom["zz"]
-          + 2 * (nx * ny * mom["xy"] + nx * nz * mom["xz"] + ny * nz * mom["yz"]))
-    nm = nx * m[0] + ny * m[1] + nz * m[2]
-    lam0 = np.maximum(e2 - nm * nm, 0.0)
-    tr = np.maximum(mom["xx"] + mom["yy"] + mom["zz"] - (m[0] ** 2 + m[1] ** 2 + m[2] ** 2), 1e-12)
-    return (lam0 / tr).astype(np.float32)
+    M = h * w
+    return Prepared(reason=None, up=up, P3=P3.reshape(3, M), valid=valid.reshape(-1), rng=rr.reshape(-1),
+                    shape=(h, w), src=("points", full, s))
 
 
 def _cloud(pts: np.ndarray, params: RampParams, up) -> Prepared:
-    from scipy.spatial import cKDTree
-
     if pts.shape[0] == 0:
         return Prepared(reason="empty_cloud", up=up)
     with np.errstate(over="ignore", invalid="ignore"):
@@ -479,7 +340,6 @@ def _cloud(pts: np.ndarray, params: RampParams, up) -> Prepared:
     Q = np.stack([np.bincount(inv, weights=P[:, i]) for i in range(3)], axis=1) / cnt[:, None]
     if len(Q) < MIN_POINTS:
         return Prepared(reason="too_few_points", up=up)
-    t1 = time.perf_counter()
     k = int(min(params.normal_knn, len(Q) - 1))
     dist, _ = cKDTree(Q).query(Q, k=k + 1)
     # Statistical outlier removal (PCL's StatisticalOutlierRemoval): mean k-NN distance.
@@ -487,164 +347,5 @@ def _cloud(pts: np.ndarray, params: RampParams, up) -> Prepared:
     Q = Q[md <= md.mean() + params.outlier_std * md.std()]
     if len(Q) < MIN_POINTS:
         return Prepared(reason="too_few_points", up=up)
-    k = int(min(params.normal_knn, len(Q) - 1))
-    dist, idx = cKDTree(Q).query(Q, k=k + 1)
-    D = Q[idx] - Q[idx].mean(axis=1)[:, None, :]
-    evals, evecs = np.linalg.eigh(np.einsum("mki,mkj->mij", D, D) / (k + 1))
-    n = evecs[:, :, 0]
-    n[(n * Q).sum(axis=1) > 0] *= -1
-    curv = evals[:, 0] / np.maximum(evals.sum(axis=1), 1e-18)
-    nvalid = np.ones(len(Q), bool)
-    if params.curvature_max < 1.0 / 3.0:
-        nvalid &= curv <= params.curvature_max
-    link = 2.5 * max(float(np.median(dist[:, 1])), 1e-9)
-    N3 = np.ascontiguousarray(n.T, dtype=np.float32)
-    prep = Prepared(reason=None, up=up, P3=np.ascontiguousarray(Q.T, dtype=np.float32), valid=np.ones(len(Q), bool),
-                    rng=np.sqrt((Q * Q).sum(axis=1)).astype(np.float32), N3=N3, nvalid=nvalid,
-                    cos_up=(up.astype(np.float32) @ N3), curv=curv.astype(np.float32), shape=None,
-                    knn=idx[:, 1:], knn_ok=dist[:, 1:] <= link, link=link)
-    prep.t_normals = time.perf_counter() - t1
-    return prep
-
-
-# --------------------------------------------------------------------------------------------
-# clustering (Algorithm 1, line 2)
-
-
-def cluster(prep: Prepared, params: RampParams) -> list[np.ndarray]:
-    """Flat index arrays of the clusters, largest first (only clusters >= min_cluster_points)."""
-    if params.segmentation == "smoothness":
-        return _cluster_smoothness(prep, params)
-    return _cluster_tilt(prep, params)
-
-
-def _cluster_smoothness(prep: Prepared, params: RampParams) -> list[np.ndarray]:
-    """The paper's region growing: neighbours join when their normals differ by less than the
-    smoothness threshold (PCL RegionGrowing compares each neighbour with the point it grows from).
-
-    With the curvature test disabled (the paper's value), PCL's result is the connected
-    components of the graph of such neighbour pairs; with it enabled, high-curvature points join
-    a region but do not grow it: only pairs with two low-curvature ends link regions, and each
-    high-curvature point is attached to one low-curvature neighbour's region.
-    """
-    i, j = prep.neighbour_pairs()
-    M = len(prep.valid)
-    N3 = prep.N3
-    dots = N3[0][i] * N3[0][j] + N3[1][i] * N3[1][j] + N3[2][i] * N3[2][j]
-    ok = dots >= math.cos(params.smoothness_rad)
-    i, j = i[ok], j[ok]
-    if prep.curv is not None and params.curvature_max < 1.0 / 3.0:
-        low = prep.curv <= params.curvature_max
-        both = low[i] & low[j]
-        g = coo_matrix((np.ones(int(both.sum()), np.int8), (i[both], j[both])), shape=(M, M))
-        _, lab = connected_components(g, directed=False)
-        one = low[i] ^ low[j]
-        hi = np.where(low[i[one]], j[one], i[one])
-        src = np.where(low[i[one]], i[one], j[one])
-        lab[hi] = lab[src]
-    else:
-        g = coo_matrix((np.ones(len(i), np.int8), (i, j)), shape=(M, M))
-        _, lab = connected_components(g, directed=False)
-    lab = np.where(prep.nvalid, lab, -1)
-    return _groups(lab, params.min_cluster_points)
-
-
-def _groups(lab: np.ndarray, min_size: int) -> list[np.ndarray]:
-    sel = np.nonzero(lab >= 0)[0]
-    if len(sel) == 0:
-        return []
-    l = lab[sel]
-    order = np.argsort(l, kind="stable")
-    l, sel = l[order], sel[order]
-    parts = np.split(sel, np.nonzero(np.diff(l))[0] + 1)
-    parts = [p for p in parts if len(p) >= min_size]
-    parts.sort(key=len, reverse=True)
-    return parts
-
-
-def _cluster_tilt(prep: Prepared, params: RampParams) -> list[np.ndarray]:
-    """Incline-tilt clustering: connected components of the points whose normal is tilted from
-    up by ``incline_min_rad`` .. ``incline_max_rad``, the mask first eroded by one cell (grids).
-
-    Why not neighbour-to-neighbour: across a flush crease the estimated normals turn gradually
-    (they average over the normal window), so neighbours differ by a fraction of a degree and
-    any smoothness threshold links ramp and floor. The tilt against the known up vector does
-    not drift: the floor stays below ``incline_min_rad``, a 2 deg ramp above it. The erosion
-    removes the one- or two-cell strips of blended normals along creases and side faces, so
-    the seeds that reach RANSAC are interiors of surfaces; the ramp's full extent is recovered
-    later from the plane (``ramp_geometry``). Several inclines in one component (e.g. touching
-    ramps of different heading) are separated by sequential RANSAC in ``extract_incline``.
-    """
-    c = prep.cos_up
-    band = prep.nvalid & (c <= np.float32(math.cos(params.incline_min_rad))) & (
-        c >= np.float32(math.cos(params.incline_max_rad)))
-    if prep.shape is None:
-        lab, n = prep.components(band)
-        return _groups(np.where(band, lab, 0) - 1, params.min_cluster_points)
-    m = band.reshape(prep.shape).view(np.uint8)
-    m = cv2.erode(m, _K3, borderType=cv2.BORDER_CONSTANT, borderValue=0)
-    n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8, ltype=cv2.CV_32S)
-    out = []
-    w = prep.shape[1]
-    for k in np.nonzero(stats[1:, cv2.CC_STAT_AREA] >= params.min_cluster_points)[0] + 1:
-        x0, y0, bw, bh = stats[k, :4]
-        yy, xx = np.nonzero(lab[y0:y0 + bh, x0:x0 + bw] == k)
-        out.append((yy + y0) * w + (xx + x0))
-    out.sort(key=len, reverse=True)
-    return out
-
-
-# --------------------------------------------------------------------------------------------
-# orchestration
-
-
-def run(prep: Prepared, params: RampParams, t0: float) -> RampDetectionResult:
-    from perception import ramp_geometry
-
-    timings = {"prep": prep.t_prep, "normals": prep.t_normals}
-    if prep.reason is not None:
-        timings["total"] = time.perf_counter() - t0
-        return RampDetectionResult((), prep.reason, np.zeros((0, 3), np.float32), timings)
-    t = time.perf_counter()
-    clusters = cluster(prep, params)
-    timings["cluster"] = time.perf_counter() - t
-    t = time.perf_counter()
-    ctx = ramp_geometry.Context(prep, params)
-    inclines = []
-    for c in clusters:
-        inclines.extend(ramp_geometry.extract_inclines(ctx, c))
-    timings["incline"] = time.perf_counter() - t
-    t = time.perf_counter()
-    dets, why = [], []
-    M = len(prep.valid)
-    removed = np.zeros(M, bool)
-    taken = None
-    for pl in inclines:
-        if taken is not None and np.count_nonzero(taken[pl.inliers]) > 0.5 * len(pl.inliers):
-            continue  # the same surface as an earlier detection
-        det, ramp_idx, keep_idx, reason = ramp_geometry.build_detection(ctx, pl, taken)
-        if det is None:
-            why.append(reason)
-            continue
-        if taken is None:
-            taken = np.zeros(M, bool)
-        taken[ramp_idx] = True
-        dets.append(det)
-        if det.traversable:
-            removed[ramp_idx] = True
-            removed[keep_idx] = False
-    timings["geometry"] = time.perf_counter() - t
-    t = time.perf_counter()
-    keep = prep.valid & ~removed if dets else prep.valid
-    cleared = np.compress(keep, prep.P3, axis=1).T
-    timings["costmap"] = time.perf_counter() - t
-    reason = None
-    if not dets:
-        if not inclines:
-            reason = "no_incline_cluster"
-        elif "no_landing" in why:
-            reason = "no_landing"
-        else:
-            reason = why[0] if why else "no_incline_cluster"
-    timings["total"] = time.perf_counter() - t0
-    return RampDetectionResult(tuple(dets), reason, cleared, timings)
+    return Prepared(reason=None, up=up, P3=np.ascontiguousarray(Q.T, dtype=np.float32), valid=np.ones(len(Q), bool),
+                    rng=np.sqrt((Q * Q).sum(axis=1)).astype(np.float32), shape=None, cloud64=Q)

@@ -1,0 +1,184 @@
+"""Result records of the incline detector: :class:`RampDetection` (one incline) and
+:class:`RampDetectionResult` (the output of :func:`perception.ramp.detect_ramps`).
+
+Frozen, validated on construction (shapes, finiteness, unit vectors, the verdict's consistency),
+with ``to_dict`` / ``from_dict`` for JSON. All vectors are in the frame of the detector's input
+points (the camera optical frame for a :class:`core.frame.Frame`), metres and radians.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+import math
+
+import numpy as np
+
+from core.errors import WheelsimError
+from perception.ramp.params import PROFILES
+
+
+_ARRAY_FIELDS = {
+    "corners_cam": (4, 3), "normal_cam": (3,), "centroid_cam": (3,), "near_centre_cam": (3,),
+    "far_centre_cam": (3,), "slope_vec_cam": (3,), "run_vec_cam": (3,), "start_pose_cam": (3,),
+    "travel_dir_cam": (3,), "left_edge_cam": (2, 3), "right_edge_cam": (2, 3),
+}
+_UNIT_FIELDS = {"normal_cam", "slope_vec_cam", "run_vec_cam", "travel_dir_cam"}
+
+
+@dataclass(frozen=True)
+class RampDetection:
+    """One detected incline (all vectors in the input's frame: the optical frame for a Frame).
+
+    Attributes:
+        corners_cam: (4, 3) metres, [far_left, far_right, near_right, near_left]; "near" is the
+            level-transition edge closer to the sensor, left/right as seen standing at the near
+            edge centre looking at the far edge centre (clockwise from top-left in the image for
+            a ramp seen head-on).
+        normal_cam: (3,) unit plane normal pointing up (against gravity).
+        centroid_cam: (3,) metres, centroid of the ramp's points.
+        near_centre_cam, far_centre_cam: (3,) metres, c_n and c_f.
+        slope_vec_cam: (3,) unit v_s, from c_n to c_f.
+        run_vec_cam: (3,) unit v_r, horizontal projection of v_s.
+        slope_rad: theta_s, the angle between v_s and v_r (running slope, positive).
+        ascending: True when the far edge is higher than the near edge.
+        cross_slope_rad: slope across the direction of travel (absolute value).
+        width_m: horizontal distance between the side edges.
+        length_m: |c_f - c_n| (along the slope).
+        traversable: verdict under ``profile``; reasons: why not ("too_steep", "too_narrow",
+            "cross_slope"), empty when traversable.
+        start_pose_cam: (3,) metres, safe start position ``start_standoff_m`` before c_n.
+        travel_dir_cam: (3,) unit horizontal direction of travel (= v_r).
+        left_edge_cam, right_edge_cam: (2, 3) metres, [near, far] ends of the side-edge centre lines.
+        n_inliers: number of (downsampled) points assigned to the ramp.
+        profile: the profile the verdict used.
+        near_flush, far_flush: whether a flush level landing was found at that edge (else the edge
+            is the extent of the ramp's points).
+    """
+
+    corners_cam: np.ndarray
+    normal_cam: np.ndarray
+    centroid_cam: np.ndarray
+    near_centre_cam: np.ndarray
+    far_centre_cam: np.ndarray
+    slope_vec_cam: np.ndarray
+    run_vec_cam: np.ndarray
+    slope_rad: float
+    ascending: bool
+    cross_slope_rad: float
+    width_m: float
+    length_m: float
+    traversable: bool
+    reasons: tuple[str, ...]
+    start_pose_cam: np.ndarray
+    travel_dir_cam: np.ndarray
+    left_edge_cam: np.ndarray
+    right_edge_cam: np.ndarray
+    n_inliers: int
+    profile: str = "ada2010"
+    near_flush: bool = True
+    far_flush: bool = True
+
+    def __post_init__(self) -> None:
+        arrs = []
+        for name, shape in _ARRAY_FIELDS.items():
+            a = np.array(getattr(self, name), dtype=np.float64)
+            if a.shape != shape:
+                raise WheelsimError(f"RampDetection.{name}: expected shape {shape}, got {a.shape}")
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+            arrs.append(a.reshape(-1))
+        if not np.isfinite(np.concatenate(arrs)).all():
+            bad = [n for n in _ARRAY_FIELDS if not np.isfinite(getattr(self, n)).all()]
+            raise WheelsimError(f"RampDetection: NaN or inf not allowed in {bad}")
+        for name in _UNIT_FIELDS:
+            v = getattr(self, name)
+            nv = math.sqrt(float(v @ v))
+            if abs(nv - 1.0) > 1e-6:
+                raise WheelsimError(f"RampDetection.{name}: expected a unit vector, norm {nv}")
+        for name in ("slope_rad", "cross_slope_rad", "width_m", "length_m"):
+            v = float(getattr(self, name))
+            if not math.isfinite(v) or v < 0:
+                raise WheelsimError(f"RampDetection.{name}: expected a finite non-negative number, got {v!r}")
+            object.__setattr__(self, name, v)
+        object.__setattr__(self, "reasons", tuple(str(r) for r in self.reasons))
+        object.__setattr__(self, "n_inliers", int(self.n_inliers))
+        object.__setattr__(self, "traversable", bool(self.traversable))
+        object.__setattr__(self, "ascending", bool(self.ascending))
+        if self.traversable == bool(self.reasons):
+            raise WheelsimError("RampDetection: traversable must be True exactly when reasons is empty")
+        if self.profile not in PROFILES:
+            raise WheelsimError(f"RampDetection.profile: expected one of {PROFILES}")
+
+    @classmethod
+    def _from_detector(cls, **kw) -> "RampDetection | None":
+        """Fast construction for the detector's own output: the arrays are copied read-only and
+        checked for finiteness in one pass (None if any is not finite); shapes, units and the
+        verdict are right by construction (see :mod:`perception.ramp.rectangle`)."""
+        arrs = {k: np.array(kw[k], dtype=np.float64) for k in _ARRAY_FIELDS}
+        if not np.isfinite(np.concatenate([a.reshape(-1) for a in arrs.values()])).all():
+            return None
+        obj = object.__new__(cls)
+        for k, a in arrs.items():
+            a.setflags(write=False)
+            object.__setattr__(obj, k, a)
+        for k in ("slope_rad", "cross_slope_rad", "width_m", "length_m"):
+            object.__setattr__(obj, k, float(kw[k]))
+        for k in ("ascending", "traversable", "near_flush", "far_flush"):
+            object.__setattr__(obj, k, bool(kw[k]))
+        object.__setattr__(obj, "reasons", tuple(kw["reasons"]))
+        object.__setattr__(obj, "n_inliers", int(kw["n_inliers"]))
+        object.__setattr__(obj, "profile", kw["profile"])
+        return obj
+
+    def to_dict(self) -> dict:
+        d = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            d[f.name] = v.tolist() if isinstance(v, np.ndarray) else (list(v) if isinstance(v, tuple) else v)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "RampDetection":
+        kw = dict(d)
+        kw["reasons"] = tuple(kw.get("reasons", ()))
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
+class RampDetectionResult:
+    """Output of :func:`detect_ramps`.
+
+    Attributes:
+        detections: the inclines found (traversable or not), largest first.
+        reason: why nothing was found ("empty_cloud", "all_nan", "too_few_points",
+            "no_incline_cluster", "no_landing", "too_small", "bad_shape"), else None.
+        cleared_points: (N, 3) float32, the pre-processed cloud with traversable ramps removed
+            except their side-edge stripes (Algorithm 1 line 18), in the input's frame.
+        timings_s: seconds per stage ("prep", "normals", "cluster", "incline", "geometry",
+            "costmap", "total").
+    """
+
+    detections: tuple[RampDetection, ...]
+    reason: str | None
+    cleared_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    timings_s: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "detections", tuple(self.detections))
+        cp = np.asarray(self.cleared_points, dtype=np.float32).reshape(-1, 3)
+        object.__setattr__(self, "cleared_points", cp)
+        if not self.detections and self.reason is None:
+            raise WheelsimError("RampDetectionResult: a result without detections needs a reason")
+
+    def to_dict(self, with_points: bool = False) -> dict:
+        d = {"detections": [x.to_dict() for x in self.detections], "reason": self.reason,
+             "timings_s": dict(self.timings_s), "n_cleared_points": int(len(self.cleared_points))}
+        if with_points:
+            d["cleared_points"] = self.cleared_points.tolist()
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "RampDetectionResult":
+        return cls(detections=tuple(RampDetection.from_dict(x) for x in d["detections"]), reason=d["reason"],
+                   cleared_points=np.asarray(d.get("cleared_points", np.zeros((0, 3))), np.float32),
+                   timings_s=dict(d.get("timings_s", {})))

@@ -1,0 +1,107 @@
+"""Clustering of the incline detector (Algorithm 1, line 2): :func:`cluster`.
+
+``segmentation="smoothness"`` is the paper's region growing (neighbour-to-neighbour normal angle
+below the smoothness threshold; the edge-weighted graph of the grid's neighbour pairs is built
+with numpy slicing and labelled with ``scipy.sparse.csgraph.connected_components``);
+``segmentation="tilt"`` (the default) takes the connected components
+(``cv2.connectedComponentsWithStats``, 8-connectivity) of the cells whose normal is tilted from
+the up vector by an incline-like angle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from perception.ramp.params import RampParams
+from perception.ramp.preprocess import Prepared
+
+_K3 = np.ones((3, 3), np.uint8)
+
+
+def cluster(prep: Prepared, params: RampParams) -> list[np.ndarray]:
+    """Flat index arrays of the clusters, largest first (only clusters >= min_cluster_points)."""
+    if params.segmentation == "smoothness":
+        return _cluster_smoothness(prep, params)
+    return _cluster_tilt(prep, params)
+
+
+def _cluster_smoothness(prep: Prepared, params: RampParams) -> list[np.ndarray]:
+    """The paper's region growing: neighbours join when their normals differ by less than the
+    smoothness threshold (PCL RegionGrowing compares each neighbour with the point it grows from).
+
+    With the curvature test disabled (the paper's value), PCL's result is the connected
+    components of the graph of such neighbour pairs; with it enabled, high-curvature points join
+    a region but do not grow it: only pairs with two low-curvature ends link regions, and each
+    high-curvature point is attached to one low-curvature neighbour's region.
+    """
+    i, j = prep.neighbour_pairs()
+    M = len(prep.valid)
+    N3 = prep.N3
+    dots = N3[0][i] * N3[0][j] + N3[1][i] * N3[1][j] + N3[2][i] * N3[2][j]
+    ok = dots >= math.cos(params.smoothness_rad)
+    i, j = i[ok], j[ok]
+    if prep.curv is not None and params.curvature_max < 1.0 / 3.0:
+        low = prep.curv <= params.curvature_max
+        both = low[i] & low[j]
+        g = coo_matrix((np.ones(int(both.sum()), np.int8), (i[both], j[both])), shape=(M, M))
+        _, lab = connected_components(g, directed=False)
+        one = low[i] ^ low[j]
+        hi = np.where(low[i[one]], j[one], i[one])
+        src = np.where(low[i[one]], i[one], j[one])
+        lab[hi] = lab[src]
+    else:
+        g = coo_matrix((np.ones(len(i), np.int8), (i, j)), shape=(M, M))
+        _, lab = connected_components(g, directed=False)
+    lab = np.where(prep.nvalid, lab, -1)
+    return _groups(lab, params.min_cluster_points)
+
+
+def _groups(lab: np.ndarray, min_size: int) -> list[np.ndarray]:
+    sel = np.nonzero(lab >= 0)[0]
+    if len(sel) == 0:
+        return []
+    l = lab[sel]
+    order = np.argsort(l, kind="stable")
+    l, sel = l[order], sel[order]
+    parts = np.split(sel, np.nonzero(np.diff(l))[0] + 1)
+    parts = [p for p in parts if len(p) >= min_size]
+    parts.sort(key=len, reverse=True)
+    return parts
+
+
+def _cluster_tilt(prep: Prepared, params: RampParams) -> list[np.ndarray]:
+    """Incline-tilt clustering: connected components of the points whose normal is tilted from
+    up by ``incline_min_rad`` .. ``incline_max_rad``, the mask first eroded by one cell (grids).
+
+    Why not neighbour-to-neighbour: across a flush crease the estimated normals turn gradually
+    (they average over the normal window), so neighbours differ by a fraction of a degree and
+    any smoothness threshold links ramp and floor. The tilt against the known up vector does
+    not drift: the floor stays below ``incline_min_rad``, a 2 deg ramp above it. The erosion
+    removes the one- or two-cell strips of blended normals along creases and side faces, so
+    the seeds that reach RANSAC are interiors of surfaces; the ramp's full extent is recovered
+    later from the plane (:mod:`perception.ramp.rectangle`). Several inclines in one component (e.g.
+    touching ramps of different heading) are separated by sequential RANSAC in
+    :func:`perception.ramp.incline.extract_inclines`.
+    """
+    c = prep.cos_up
+    band = prep.nvalid & (c <= np.float32(math.cos(params.incline_min_rad))) & (
+        c >= np.float32(math.cos(params.incline_max_rad)))
+    if prep.shape is None:
+        lab, n = prep.components(band)
+        return _groups(np.where(band, lab, 0) - 1, params.min_cluster_points)
+    m = band.reshape(prep.shape).view(np.uint8)
+    m = cv2.erode(m, _K3, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8, ltype=cv2.CV_32S)
+    out = []
+    w = prep.shape[1]
+    for k in np.nonzero(stats[1:, cv2.CC_STAT_AREA] >= params.min_cluster_points)[0] + 1:
+        x0, y0, bw, bh = stats[k, :4]
+        yy, xx = np.nonzero(lab[y0:y0 + bh, x0:x0 + bw] == k)
+        out.append((yy + y0) * w + (xx + x0))
+    out.sort(key=len, reverse=True)
+    return out
