@@ -16,7 +16,8 @@ import pytest
 
 from benchmarks.table3 import calibrate, true_plane_cam
 from perception.laser import (GREEN_532, STAIR_532, extract_stripe, measure_obstacles, measure_obstacles_linear,
-                              measure_stairs, measure_stairs_linear, triangulate)
+                              measure_stairs, measure_stairs_linear, obstacles_from_image, stairs_from_image,
+                              triangulate)
 from scenarios.model import ObstacleSpec, StairsSpec
 from core.frame import invert_transform, transform_points
 from sim.laser import LaserCamera
@@ -208,3 +209,29 @@ def test_true_plane_helper_is_the_sheet(wheelchair):
     T_ce = invert_transform(rig.T_base_cam) @ rig.laser.T_base_emitter
     assert abs(pl.signed_distance(T_ce[:3, 3][None])[0]) < 1e-12
     assert abs(pl.normal @ T_ce[:3, 2]) < 1e-12  # the central ray lies in the plane
+
+
+def test_pipelines_are_the_stages_composed(wheelchair, stair_rig):
+    """``obstacles_from_image`` / ``stairs_from_image`` give what the stages give one by one, and
+    measure what the scene holds (a 0.4 m box 1.05 m ahead; a 3-step flight)."""
+    rig, cal = wheelchair
+    cap = shoot(build_laser_scene(rig, obstacles=(ObstacleSpec(kind="box", x_m=1.20, y_m=0.0, size_m=(0.3, 0.5, 0.4)),)),
+                truth_rays=0)
+    res = obstacles_from_image(cap.image.rgb, rig.intrinsics, cal.plane, rig.T_base_cam, linear=cal.linear)
+    ex, lin = _measure(rig, cal, cap)
+    assert res.exact == ex and repr(res.linear) == repr(lin)  # (repr: the linear model's y extents are NaN)
+    assert res.profile.ok and len(res.points) == len(res.profile) and res.exact.ok
+    assert abs(_near(res.exact, 1.05).distance_m - 1.05) < 5e-3
+    assert obstacles_from_image(cap.image.rgb, rig.intrinsics, cal.plane, rig.T_base_cam).linear is None
+
+    rig, cal = stair_rig
+    cap = shoot(build_laser_scene(rig, stairs=StairsSpec(steps=3, riser_m=0.16, tread_m=0.29, width_m=2.5),
+                                  stairs_origin=(1.5, 0.0, 0.0)), emitters=("stair_laser",), truth_rays=0)
+    res = stairs_from_image(cap.image.rgb, rig.intrinsics, cal.plane, rig.T_base_cam, linear=cal.linear)
+    m = measure_stairs(triangulate(extract_stripe(cap.image.rgb, STAIR_532), rig.intrinsics, cal.plane), rig.T_base_cam)
+    assert repr(res.exact) == repr(m) and res.exact.n_steps == 3
+    assert repr(res.linear) == repr(measure_stairs_linear(m, cal.linear)) and res.linear.method == "linear"
+    # a black image: no stripe, and every stage says so
+    black = np.zeros_like(cap.image.rgb)
+    none = stairs_from_image(black, rig.intrinsics, cal.plane, rig.T_base_cam)
+    assert not none.profile.ok and none.points.reason == none.profile.reason == none.exact.reason
