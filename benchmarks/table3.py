@@ -180,7 +180,7 @@ def calibrate(rig, emitter: str, seed: int, camera=None, lighting: str = "bright
         target = Plane.from_point_normal(T_cb[:3, :3] @ c + T_cb[:3, 3], T_cb[:3, :3] @ n, "cam")
         views.append(TargetView(prof, target, region, board.name))
         if prof.ok:
-            from perception.laser_geometry import intersect_rays, pixel_rays
+            from perception.laser import intersect_rays, pixel_rays
 
             ui = np.clip(np.round(prof.u).astype(int), 0, intr.width - 1)
             vi = np.clip(np.round(prof.v).astype(int), 0, intr.height - 1)

@@ -40,7 +40,7 @@ def run_on_ray(exp, todo: Sequence, sinks: Sequence, keys: dict, finish: Callabl
     ``num_cpus``: CPUs of a local cluster started here (default: all cores); ignored with ``address``.
     """
     ray = _import_ray()
-    from benchmarks.runner.run import _task, error_rows
+    from benchmarks.runner.tasks import run_one, error_rows
 
     env = {k: os.environ[k] for k in ENV_VARS if k in os.environ}
     started_here = not ray.is_initialized()
@@ -52,7 +52,7 @@ def run_on_ray(exp, todo: Sequence, sinks: Sequence, keys: dict, finish: Callabl
         else:
             kwargs["address"] = address
         ray.init(**kwargs)
-    fn = task_fn or _task
+    fn = task_fn or run_one
 
     @ray.remote(max_retries=max_retries, retry_exceptions=False)
     def _batch(items):

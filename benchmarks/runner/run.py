@@ -22,17 +22,13 @@ import multiprocessing as mp
 import os
 from pathlib import Path
 import sys
-import traceback
 from typing import Any, Protocol, Sequence
 
 import pandas as pd
 
 from benchmarks.runner.cache import RunLock, read_shard, shard_key, write_shard
+from benchmarks.runner.tasks import SetupFailure, error_rows, run_one, worker_init  # noqa: F401 (re-exported)
 from core.errors import WheelsimError
-
-
-class SetupFailure(RuntimeError):
-    """A task could not start (scene, renderer, model): not a result, retried on the next run."""
 
 
 class Experiment(Protocol):
@@ -66,24 +62,6 @@ class RunReport:
     bad_shards: dict[str, str] = field(default_factory=dict)
     setup_failures: dict[str, str] = field(default_factory=dict)
     keys: dict[str, str] = field(default_factory=dict)
-
-
-def error_rows(task_id: str, n: int, exc: BaseException | str) -> list[dict]:
-    msg = exc if isinstance(exc, str) else "".join(traceback.format_exception(exc))[-4000:]
-    return [{"scenario_id": task_id, "frame_index": i, "outcome": "error", "error": msg} for i in range(n)]
-
-
-def _worker_init(env: dict) -> None:
-    for k, v in env.items():
-        os.environ[k] = v
-
-
-def _task(args) -> tuple[str, list[dict], str]:
-    exp, task, sinks, key = args
-    try:
-        return task.id, exp.run_task(task, sinks, key), ""
-    except SetupFailure as exc:
-        return task.id, error_rows(task.id, exp.n_rows(task), exc), str(exc)
 
 
 def run(exp: Experiment, out: Path, workers: int = 1, sinks: Sequence = (), progress: bool = True,
@@ -158,9 +136,9 @@ def run(exp: Experiment, out: Path, workers: int = 1, sinks: Sequence = (), prog
         elif todo and workers > 1:
             env = {k: v for k, v in os.environ.items() if k in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "OMP_NUM_THREADS")}
             ctx = mp.get_context("spawn")  # EGL contexts do not survive fork
-            with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+            with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=worker_init,
                                         initargs=(env,)) as pool:
-                futures = {pool.submit(_task, (exp, t, tuple(sinks), keys[t.id])): t for t in todo}
+                futures = {pool.submit(run_one, (exp, t, tuple(sinks), keys[t.id])): t for t in todo}
                 for fut in cf.as_completed(futures):
                     t = futures[fut]
                     try:
@@ -169,7 +147,7 @@ def run(exp: Experiment, out: Path, workers: int = 1, sinks: Sequence = (), prog
                         finish(t.id, error_rows(t.id, exp.n_rows(t), exc), f"worker died: {type(exc).__name__}")
         else:
             for t in todo:
-                finish(*_task((exp, t, tuple(sinks), keys[t.id])))
+                finish(*run_one((exp, t, tuple(sinks), keys[t.id])))
         if bar is not None:
             bar.close()
     for tid, why in report.setup_failures.items():
