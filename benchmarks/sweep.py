@@ -113,7 +113,7 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False) -> tu
         model_hash = scene.model_hash()
         recorder = None
         if cfg.rerun_dir:
-            from benchmarks.viz_rerun import ScenarioRecorder
+            from benchmarks.sweep_rerun import ScenarioRecorder
 
             recorder = ScenarioRecorder(s, scene, rerun_path(cfg, s), only_failures=cfg.rerun_only_failures)
     except Exception as exc:  # a scene that cannot be built: one error row per frame

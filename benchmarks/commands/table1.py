@@ -87,7 +87,7 @@ def run(args) -> int:
     files = write_report(out, cfg, df, timing)
     if cfg.rerun_dir:
         from benchmarks.sweep import rerun_path
-        from benchmarks.viz_rerun import merge_recordings
+        from benchmarks.viz.rrd import merge_recordings
 
         rrd = merge_recordings([rerun_path(cfg, s) for s in cfg.scenarios], Path(args.rerun))
         logged = int((df["outcome"] != "tp").sum()) if cfg.rerun_only_failures else len(df)

@@ -1,14 +1,15 @@
-"""``wheelsim view RUN_DIR_OR_RRD``: open a Rerun recording of a run in the viewer.
+"""``wheelsim view RUN_DIR_OR_RRD``: open a Rerun recording of a run in the viewer (reads only).
 
 * ``FILE.rrd``: that file.
 * ``RUN_DIR``: the ``.rrd`` files directly in it (e.g. the merged file when ``--rerun`` pointed
   there); else the per-scenario files the sweep wrote to ``RUN_DIR/rerun/`` (empty files, left by
   failures-only mode for scenarios without failures, are skipped), opened together with the
-  wheelsim blueprint (written to ``RUN_DIR/rerun/wheelsim.rbl``).
+  wheelsim blueprint (written to a temporary folder, never into the run directory).
 
-Where a display exists (``$DISPLAY`` or ``$WAYLAND_DISPLAY``) it starts the viewer that comes
-with rerun-sdk (``rerun FILE...``); otherwise, or with ``--print``, it prints the files, what they
-hold (recordings, frames) and the command to open them on a machine with a display.
+Every file is read back first; one that is not a Rerun recording is an error (exit 2). Where a
+display exists (``$DISPLAY`` or ``$WAYLAND_DISPLAY``) it starts the viewer that comes with rerun-sdk
+(``rerun FILE...``); otherwise, or with ``--print``, it prints the files, what they hold
+(recordings, frames) and the command to open them on a machine with a display.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import os
 from pathlib import Path
 import shlex
 import subprocess
+import tempfile
 
 from core.errors import WheelsimError
 
@@ -40,15 +42,15 @@ def find_recordings(path: Path) -> tuple[list[Path], bool]:
     if not path.exists():
         raise WheelsimError(f"{path}: no such file or directory; expected a .rrd file or a run directory")
     if path.is_file():
-        if path.suffix not in (".rrd", ".rbl"):
+        if path.suffix != ".rrd":
             raise WheelsimError(f"{path}: expected a .rrd file (Rerun recording) or a run directory")
         if path.stat().st_size == 0:
             raise WheelsimError(f"{path}: empty recording (failures-only mode, and this scenario had no failures)")
         return [path], False
-    top = sorted(p for p in path.glob("*.rrd") if p.stat().st_size > 0)
+    top = sorted(p for p in path.glob("*.rrd") if p.is_file() and p.stat().st_size > 0)
     if top:
         return top, False
-    per_scenario = sorted(p for p in (path / "rerun").glob("*.rrd") if p.stat().st_size > 0)
+    per_scenario = sorted(p for p in (path / "rerun").glob("*.rrd") if p.is_file() and p.stat().st_size > 0)
     if per_scenario:
         return per_scenario, True
     raise WheelsimError(f"{path}: no Rerun recording found (looked for *.rrd in it and in {path / 'rerun'}); "
@@ -59,38 +61,28 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def _describe(files: list[Path]) -> list[str]:
-    from benchmarks.viz_rerun import OUTCOME, read_recordings
-
-    lines = []
-    for f in files:
-        try:
-            recs = read_recordings(f, entities=[OUTCOME + "/log"])
-        except Exception as exc:  # a file Rerun cannot read: say so, do not fail the listing
-            lines.append(f"  {f}  ({f.stat().st_size / 2**20:.1f} MiB; unreadable: {exc})")
-            continue
-        frames = sum(len(v.get(OUTCOME + "/log", [])) for v in recs.values())
-        lines.append(f"  {f}  ({f.stat().st_size / 2**20:.1f} MiB, {len(recs)} recording(s), {frames} frame(s))")
-    return lines
-
-
 def run(args) -> int:
-    from benchmarks.viz_rerun import rerun_cli, write_blueprint
+    from benchmarks.viz.blueprint import write_blueprint
+    from benchmarks.viz.rrd import describe, rerun_cli
 
     files, add_blueprint = find_recordings(Path(args.path))
-    opened = list(files)
-    if add_blueprint:
-        opened.insert(0, write_blueprint(files[0].parent / "wheelsim.rbl"))
+    lines = [describe(f) for f in files]  # raises WheelsimError (exit 2) for a file Rerun cannot read
     exe = rerun_cli()
-    cmd = [exe, *map(str, opened)]
     if has_display() and not args.print_only:
         env = dict(os.environ, RERUN_ANALYTICS="0")
-        print(f"opening {len(files)} file(s) in the Rerun viewer: {shlex.join(cmd)}")
-        return subprocess.call(cmd, env=env)
+        with tempfile.TemporaryDirectory(prefix="wheelsim_view_") as tmp:
+            opened = ([write_blueprint(Path(tmp) / "wheelsim.rbl")] if add_blueprint else []) + list(files)
+            cmd = [exe, *map(str, opened)]
+            print(f"opening {len(files)} file(s) in the Rerun viewer: {shlex.join(cmd)}")
+            return subprocess.call(cmd, env=env)
     why = "--print given" if args.print_only else "no display ($DISPLAY and $WAYLAND_DISPLAY are unset)"
     print(f"Rerun recording ({why}):")
-    print("\n".join(_describe(files)))
+    print("\n".join("  " + line for line in lines))
     print("open it where a display exists with:")
-    print(f"  {shlex.join(cmd)}")
-    print("(or `wheelsim view PATH` there; the viewer lists one recording per scenario, named by its id)")
+    print(f"  {shlex.join([exe, *map(str, files)])}")
+    if add_blueprint:
+        print("(per-scenario files: `wheelsim view PATH` there adds the wheelsim blueprint, the layout; "
+              "the viewer lists one recording per scenario, named by its id)")
+    else:
+        print("(or `wheelsim view PATH` there; the viewer lists one recording per scenario, named by its id)")
     return 0
