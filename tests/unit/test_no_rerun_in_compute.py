@@ -1,10 +1,10 @@
 """Rerun apart from compute (docs/DESIGN house style): compute code never imports rerun.
 
 * ``sim/``, ``perception/``, ``planner/`` and ``benchmarks/scoring.py``: no import of ``rerun`` (or
-  ``rerun_bindings``, or ``benchmarks.viz_rerun``) anywhere in the file, at module level or inside a
-  function.
-* ``benchmarks/sweep.py``: no such import at module level; it may import ``benchmarks.viz_rerun``
-  inside a function (lazily, only when recording is on), never ``rerun`` itself.
+  ``rerun_bindings``, or the visualisation package ``benchmarks.viz``, or the sweep's recorder
+  ``benchmarks.sweep_rerun``) anywhere in the file, at module level or inside a function.
+* ``benchmarks/sweep.py``: no such import at module level; it may import the recorder inside a
+  function (lazily, only when recording is on), never ``rerun`` itself.
 * Importing every compute module in a fresh interpreter loads no rerun module (catches an import
   that arrives through another module).
 """
@@ -21,7 +21,7 @@ REPO = Path(__file__).resolve().parents[2]
 COMPUTE_DIRS = ("sim", "perception", "planner")
 COMPUTE_FILES = ("benchmarks/scoring.py",)
 LAZY_ONLY = ("benchmarks/sweep.py",)
-FORBIDDEN = ("rerun", "rerun_bindings", "rerun_sdk", "benchmarks.viz_rerun")
+FORBIDDEN = ("rerun", "rerun_bindings", "rerun_sdk", "benchmarks.viz", "benchmarks.sweep_rerun")
 
 
 def _is_forbidden(name: str) -> bool:
@@ -68,13 +68,16 @@ def test_the_checker_catches_what_it_should():
         "import numpy\n"
         "import rerun as rr\n"
         "try:\n    from rerun.blueprint import Blueprint\nexcept ImportError:\n    pass\n"
-        "def f():\n    from benchmarks.viz_rerun import ScenarioRecorder\n    import importlib\n"
+        "def f():\n    from benchmarks.viz.recorder import RerunSink\n    import importlib\n"
         "    importlib.import_module('rerun')\n"
-        "from benchmarks import viz_rerun\n"
+        "from benchmarks import viz\n"
         "import rerunner\n"
+        "import benchmarks.vizier\n"
+        "def g():\n    from benchmarks.sweep_rerun import ScenarioRecorder\n"
     )
     got = rerun_imports(src)
-    assert [(line, level) for line, _, level in got] == [(2, True), (4, True), (8, False), (10, False), (11, True)]
+    assert [(line, level) for line, _, level in got] == [(2, True), (4, True), (8, False), (10, False), (11, True),
+                                                         (15, False)]
 
 
 def test_compute_code_never_imports_rerun():
@@ -83,7 +86,7 @@ def test_compute_code_never_imports_rerun():
     for p in _compute_files():
         for line, mod, _ in rerun_imports(p.read_text(), str(p)):
             bad.append(f"{p.relative_to(REPO)}:{line}: imports {mod}")
-    assert not bad, "compute code must not import rerun (log from benchmarks/viz_rerun.py):\n" + "\n".join(bad)
+    assert not bad, "compute code must not import rerun (log from benchmarks/viz/):\n" + "\n".join(bad)
 
 
 def test_sweep_imports_the_recorder_only_lazily():
@@ -91,8 +94,8 @@ def test_sweep_imports_the_recorder_only_lazily():
         found = rerun_imports((REPO / f).read_text(), f)
         top = [(line, mod) for line, mod, level in found if level]
         direct = [(line, mod) for line, mod, _ in found if mod.split(".")[0] in ("rerun", "rerun_bindings")]
-        assert not top, f"{f}: module-level import of {top}; import benchmarks.viz_rerun inside the function"
-        assert not direct, f"{f}: imports rerun itself {direct}; only benchmarks.viz_rerun may"
+        assert not top, f"{f}: module-level import of {top}; import the recorder inside the function"
+        assert not direct, f"{f}: imports rerun itself {direct}; only benchmarks/viz/ may"
 
 
 def test_importing_compute_modules_loads_no_rerun():
@@ -113,7 +116,7 @@ def test_importing_compute_modules_loads_no_rerun():
         "    try:\n        importlib.import_module(m)\n"
         "    except Exception as exc:\n        failed.append(f'{m}: {type(exc).__name__}: {exc}')\n"
         "loaded = sorted(m for m in sys.modules if m.split('.')[0] in ('rerun', 'rerun_bindings', 'rerun_sdk')"
-        " or m == 'benchmarks.viz_rerun')\n"
+        " or m.startswith('benchmarks.viz') or m == 'benchmarks.sweep_rerun')\n"
         "print('FAILED', failed)\n"
         "print('LOADED', loaded)\n"
         "sys.exit(1 if loaded else 0)\n"
