@@ -19,12 +19,16 @@ class RecorderOptions:
         jpeg_quality: JPEG-compress the RGB image at this quality (1..100); None logs it raw (the file
             sink's LZ4 compresses flat-shaded renders well, and encoding costs several ms a frame).
         clean_depth: also log the noise-free depth render (``world/camera/depth/clean``).
+        hfields: also draw height-field geoms (the rough surfaces laid over outdoor ramps: a
+            150x60 grid, about 0.3 MiB per recording, showing millimetre roughness over the ramp
+            mesh that is drawn anyway).
     """
 
     cloud_stride: int = 4
     depth_stride: int = 2
     jpeg_quality: int | None = None
     clean_depth: bool = False
+    hfields: bool = False
 
     def __post_init__(self) -> None:
         for k in ("cloud_stride", "depth_stride"):
@@ -34,13 +38,14 @@ class RecorderOptions:
         q = self.jpeg_quality
         if q is not None and (isinstance(q, bool) or not isinstance(q, int) or not 1 <= q <= 100):
             raise WheelsimError(f"RecorderOptions.jpeg_quality: expected an integer 1..100 or None, got {q!r}")
-        if not isinstance(self.clean_depth, bool):
-            raise WheelsimError(f"RecorderOptions.clean_depth: expected true or false, got {self.clean_depth!r}")
+        for k in ("clean_depth", "hfields"):
+            if not isinstance(getattr(self, k), bool):
+                raise WheelsimError(f"RecorderOptions.{k}: expected true or false, got {getattr(self, k)!r}")
 
     @classmethod
     def parse(cls, text: str, what: str = "rerun options") -> "RecorderOptions":
         """Options from a command-line string: comma-separated ``name=value``, e.g.
-        ``cloud_stride=1,depth_stride=1,jpeg_quality=90,clean_depth=1``; ``""`` gives the defaults.
+        ``cloud_stride=1,depth_stride=1,jpeg_quality=90,clean_depth=1,hfields=1``; ``""`` gives the defaults.
 
         Raises:
             WheelsimError: naming ``what`` and the item, for an unknown name or a bad value.
@@ -53,7 +58,7 @@ class RecorderOptions:
                 raise WheelsimError(f"{what}: {item!r}: expected NAME=VALUE with NAME one of {', '.join(names)}")
             low = v.lower()
             try:
-                if k == "clean_depth":
+                if k in ("clean_depth", "hfields"):
                     if low not in ("1", "true", "yes", "0", "false", "no"):
                         raise ValueError(v)
                     kw[k] = low in ("1", "true", "yes")

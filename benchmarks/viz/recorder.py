@@ -157,7 +157,7 @@ class RerunSink:
                 "options": self.options.to_dict()}
         rr.log(SCENARIO, rr.TextDocument("```json\n" + json.dumps(info, indent=1, default=str) + "\n```",
                                          media_type=rr.MediaType.MARKDOWN), static=True, recording=rec)
-        moving = log_scene(rec, self.geometry)
+        moving = log_scene(rec, self.geometry, hfields=self.options.hfields)
         self._moving = {n: (ent, self.geometry.body(n).T_world_body) for n, ent in moving.items()}
         log_series_styles(rec)
         self.rec = rec

@@ -15,13 +15,14 @@ from core.scene_geometry import GeomRecord, SceneGeometry
 
 
 def log_geoms(rec: rr.RecordingStream, entity: str, geoms: list[GeomRecord], T_ref_world: np.ndarray,
-              static: bool = True) -> int:
+              static: bool = True, hfields: bool = True) -> int:
     """Log geoms in the frame ``ref`` under ``entity``; returns the number logged.
 
-    Boxes, cylinders, capsules and spheres/ellipsoids are batched per type; meshes and height fields
-    are one Mesh3D entity each (``meshes/<geom>``, ``hfields/<geom>``); planes are left out.
+    Boxes, cylinders, capsules and spheres/ellipsoids are batched per type; meshes and (with
+    ``hfields``) height fields are one Mesh3D entity each (``meshes/<geom>``, ``hfields/<geom>``);
+    planes are left out.
     """
-    geoms = [g for g in geoms if g.type != "plane"]
+    geoms = [g for g in geoms if g.type != "plane" and (hfields or g.type != "hfield")]
     if not geoms:
         return 0
     T = np.asarray(T_ref_world, dtype=np.float64)
@@ -74,25 +75,27 @@ def body_entity(name: str) -> str:
     return f"{SCENE_BODIES}/{rr.escape_entity_path_part(name)}"
 
 
-def log_scene(rec: rr.RecordingStream, geometry: SceneGeometry) -> dict[str, str]:
+def log_scene(rec: rr.RecordingStream, geometry: SceneGeometry, hfields: bool = True) -> dict[str, str]:
     """Log the scene once (static): world-fixed geoms, moving props (body frame), the robot's visual
-    geoms and footprint (base frame). Returns {body name: entity} of the moving props."""
+    geoms and footprint (base frame); height fields only with ``hfields``. Returns {body name:
+    entity} of the moving props."""
     rr.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True, recording=rec)
     by_body: dict[str, list[GeomRecord]] = {}
     for g in geometry.geoms:
         by_body.setdefault(g.body, []).append(g)
-    log_geoms(rec, SCENE_GEOMS, by_body.get(FIXED, []), np.eye(4))
+    log_geoms(rec, SCENE_GEOMS, by_body.get(FIXED, []), np.eye(4), hfields=hfields)
     moving = {}
     for b in geometry.bodies:
         geoms = by_body.get(b.name, [])
         T_body_world = invert_transform(b.T_world_body)
         if b.name == geometry.robot_body:
-            log_geoms(rec, CHAIR + "/geoms", [g for g in geoms if g.group == VISUAL_GROUP], T_body_world)
+            log_geoms(rec, CHAIR + "/geoms", [g for g in geoms if g.group == VISUAL_GROUP], T_body_world,
+                      hfields=hfields)
         elif b.moving:
             moving[b.name] = body_entity(b.name)
-            log_geoms(rec, moving[b.name] + "/geoms", geoms, T_body_world)
+            log_geoms(rec, moving[b.name] + "/geoms", geoms, T_body_world, hfields=hfields)
         else:  # a welded body that does not move: its geoms are world-fixed in effect
-            log_geoms(rec, body_entity(b.name) + "/geoms", geoms, T_body_world)
+            log_geoms(rec, body_entity(b.name) + "/geoms", geoms, T_body_world, hfields=hfields)
             rr.log(body_entity(b.name), transform(b.T_world_body), static=True, recording=rec)
     fp = geometry.robot_footprint_xy
     if len(fp):

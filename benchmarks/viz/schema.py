@@ -35,6 +35,7 @@ Static, logged once per recording (when its first frame is logged):
 ``world/scene/geoms/spheres``                       world-fixed spheres and ellipsoids, Ellipsoids3D
 ``world/scene/geoms/meshes/<geom>``                 world-fixed mesh geoms (ramp surfaces), Mesh3D, one each
 ``world/scene/geoms/hfields/<geom>``                world-fixed height fields (rough ramp surfaces), Mesh3D
+                                                    (``hfields`` option only)
 ``world/scene/bodies/<body>/geoms/boxes``           geoms of a moving prop (e.g. the two-wheeled robot) in
                                                     its body frame; likewise ``.../cylinders``,
 ``world/scene/bodies/<body>/geoms/cylinders``       ``.../capsules``, ``.../spheres``, ``.../meshes/<geom>``

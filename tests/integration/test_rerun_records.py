@@ -130,7 +130,7 @@ def records(n: int = 3) -> list[FrameRecord]:
 
 
 def write(tmp_path: Path, only_failures: bool = False, recs=None) -> tuple[RerunSink, Path]:
-    sink = RerunSink(tmp_path / "rerun", only_failures=only_failures, options=RecorderOptions(cloud_stride=2))
+    sink = RerunSink(tmp_path / "rerun", only_failures=only_failures, options=RecorderOptions(cloud_stride=2, hfields=True))
     sink.open(Scenario("handmade"), geometry(), "k123")
     for r in recs if recs is not None else records():
         sink.frame(r)
@@ -199,6 +199,15 @@ def test_failures_only_skips_true_positives_and_writes_an_empty_file_without_fai
     assert path2.exists() and path2.stat().st_size == 0 and sink2.logged == []
 
 
+def test_height_fields_are_drawn_only_when_asked(tmp_path):
+    sink = RerunSink(tmp_path)  # default options
+    sink.open(Scenario("handmade"), geometry(), "k")
+    assert sink.frame(records()[0])
+    sink.close()
+    ents = read_rrd(sink.outputs("handmade", "k")[0])["handmade"]["entities"]
+    assert S.SCENE_GEOMS + "/meshes/ramp0_surface" in ents and not any("/hfields/" in p for p in ents)
+
+
 def test_the_sink_pickles_with_plain_options_until_open(tmp_path):
     sink = RerunSink(tmp_path, only_failures=True, options=RecorderOptions(depth_stride=1))
     copy = pickle.loads(pickle.dumps(sink))
@@ -245,8 +254,8 @@ def test_a_logging_failure_is_reported_and_does_not_raise(tmp_path, capsys):
 
 def test_recorder_options_are_parsed_and_checked():
     assert RecorderOptions.parse("") == RecorderOptions()
-    o = RecorderOptions.parse("cloud_stride=1, depth_stride=1,jpeg_quality=90,clean_depth=yes")
-    assert (o.cloud_stride, o.depth_stride, o.jpeg_quality, o.clean_depth) == (1, 1, 90, True)
+    o = RecorderOptions.parse("cloud_stride=1, depth_stride=1,jpeg_quality=90,clean_depth=yes,hfields=1")
+    assert (o.cloud_stride, o.depth_stride, o.jpeg_quality, o.clean_depth, o.hfields) == (1, 1, 90, True, True)
     for bad in ("cloud_stride=0", "nonsense=1", "depth_stride=x", "jpeg_quality=101", "cloud_stride",
                 "clean_depth=maybe", "inlier_tol_m=0.03"):
         with pytest.raises(WheelsimError, match="--rerun-options"):
