@@ -118,10 +118,14 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False, sinks
         raise SetupFailure(f"{s.id}: {type(exc).__name__}: {exc}") from exc
     opened = []
     try:
+        moving = None
         if sinks:
-            from sim.scene_geometry import scene_geometry
+            from core.scene_geometry import BODY_POSES
+            from sim.scene_geometry import body_poses, scene_geometry
 
             geometry = scene_geometry(scene)
+            if any(b.moving for b in geometry.bodies):  # moving props: their poses per frame, as records
+                moving = lambda: {BODY_POSES: body_poses(scene, geometry)}  # noqa: E731
             for sink in sinks:
                 sink.open(s, geometry, key)
                 opened.append(sink)
@@ -153,8 +157,9 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False, sinks
                 })
                 if keep_frames:
                     kept.append((frame, result, truth, vis))
+                extras = {"visible": vis, **(moving() if moving else {})}
                 for sink in opened:
-                    sink.frame(FrameRecord(s.id, i, frame, clean.depth, truth, result, rows[-1], {"visible": vis}))
+                    sink.frame(FrameRecord(s.id, i, frame, clean.depth, truth, result, rows[-1], extras))
             except Exception as exc:
                 rows += error_rows(s.id, 1, exc)
                 rows[-1]["frame_index"] = i
