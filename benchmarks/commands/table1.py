@@ -29,6 +29,9 @@ def add_sweep_arguments(p) -> None:
                    help="also record the run for the Rerun viewer (open with `wheelsim view FILE.rrd`)")
     p.add_argument("--rerun-only", choices=["all", "failures"], default="all",
                    help="with --rerun: log every frame, or only frames that were not true positives")
+    p.add_argument("--rerun-options", default="", metavar="NAME=VALUE,...",
+                   help="with --rerun: recorder options, e.g. cloud_stride=1,depth_stride=1,hfields=yes "
+                        "(benchmarks/viz/options.py)")
 
 
 def register(sub) -> None:
@@ -77,9 +80,12 @@ def sinks_from_args(args) -> tuple:
     """The record sinks the options ask for (Rerun with --rerun)."""
     if not getattr(args, "rerun", None):
         return ()
+    from benchmarks.viz.options import RecorderOptions
     from benchmarks.viz.recorder import RerunSink
 
-    return (RerunSink(Path(args.out) / "rerun", only_failures=getattr(args, "rerun_only", "all") == "failures"),)
+    opts = RecorderOptions.parse(getattr(args, "rerun_options", "") or "", "--rerun-options")
+    return (RerunSink(Path(args.out) / "rerun", only_failures=getattr(args, "rerun_only", "all") == "failures",
+                      options=opts),)
 
 
 def run(args) -> int:
