@@ -1,0 +1,142 @@
+"""Export a simulated scenario as a ROS bag (ROS 1 ``.bag``, ROS 2 sqlite3 directory, or MCAP).
+
+Frames are made exactly as the sweep makes them (``benchmarks.sweep.run_scenario``): frame ``i``
+draws its pose jitter and depth noise from the two children of ``core.seeding.frame_seed(run_seed,
+scenario.id, i)``, the sensor's noise bank from ``noise_bank_seed(run_seed, scenario.id)``, and the
+scene clock is ``i / 30`` s; so an exported frame is the frame a sweep with the same run seed scored.
+
+Topics (stamps: ``1 s + i / 30 s``; frames: ``world``, ``base_link`` (REP-103, z = 0 on the
+ground), ``camera_optical_frame``):
+
+==============================  ==========================================================
+``/tf_static``                  base_link -> camera_optical_frame (the mast mount)
+``/tf``                         world -> base_link (the chair's pose, per frame)
+``/camera/depth/points``        PointCloud2, organized, x y z (+ rgb), optical frame, NaN missing
+``/camera/depth/image_raw``     Image 32FC1 metres (or 16UC1 millimetres) + ``camera_info``
+``/camera/color/image_raw``     Image rgb8 + ``camera_info`` (registered to depth)
+``/imu``                        Imu in base_link: gravity reaction + orientation, at rest
+``/wheelsim/truth``             MarkerArray: true ramps (camera frame), obstacles (world)
+==============================  ==========================================================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+from benchmarks.rosio import markers as mk
+from benchmarks.rosio import messages as msgs
+from benchmarks.rosio.writer import BagWriter
+from core.frame import invert_transform
+from core.seeding import frame_seed, noise_bank_seed
+
+FRAME_RATE_HZ = 30.0
+START_NS = 1_000_000_000
+WORLD, BASE, CAM = "world", "base_link", "camera_optical_frame"
+CLOUD_TOPIC = "/camera/depth/points"
+DEPTH_TOPIC = "/camera/depth/image_raw"
+DEPTH_INFO_TOPIC = "/camera/depth/camera_info"
+RGB_TOPIC = "/camera/color/image_raw"
+RGB_INFO_TOPIC = "/camera/color/camera_info"
+IMU_TOPIC = "/imu"
+TRUTH_TOPIC = "/wheelsim/truth"
+
+
+@dataclass(frozen=True)
+class SimFrame:
+    """One rendered frame and its ground truth.
+
+    Attributes:
+        frame: the sensor frame (noisy depth unless noise is off, RGB, ``T_world_cam``).
+        truth: ``sim.truth.FrameTruth`` (``T_world_base``, ramps in the camera frame, obstacles).
+        stamp_ns: the frame's bag stamp.
+    """
+
+    frame: object
+    truth: object
+    stamp_ns: int
+
+
+def stamp_of(i: int) -> int:
+    return START_NS + int(round(i * 1e9 / FRAME_RATE_HZ))
+
+
+def render_frames(scenario, n_frames: int, run_seed: int = 0, noise: bool = True) -> Iterator[SimFrame]:
+    """Render ``n_frames`` frames of ``scenario`` with the sweep's seeding (module docstring)."""
+    from sim.render import Renderer
+    from sim.scene import build_scene, place_chair, set_time, viewpoint_pose
+    from sim.sensors import DepthNoise, capture, params_for_condition
+    from sim.truth import frame_truth
+
+    scene = build_scene(scenario)
+    intr = scene.intrinsics
+    corrupt = None
+    if noise and scenario.sensor.noise:
+        corrupt = DepthNoise(intr, params_for_condition(scenario.condition), noise_bank_seed(run_seed, scenario.id))
+    renderer = Renderer(scene.model, intr.width, intr.height)
+    try:
+        for i in range(n_frames):
+            pose_rng, noise_rng = (np.random.default_rng(c) for c in frame_seed(run_seed, scenario.id, i).spawn(2))
+            set_time(scene, i / FRAME_RATE_HZ)
+            place_chair(scene, *viewpoint_pose(scene, pose_rng))
+            clean = capture(scene, renderer, noise_rng, None, frame_index=i)
+            depth = corrupt(clean.depth, noise_rng, rgb=clean.rgb) if corrupt is not None else clean.depth
+            frame = type(clean)(depth=depth, intrinsics=intr, T_world_cam=clean.T_world_cam, timestamp=clean.timestamp,
+                                rgb=clean.rgb, frame_index=i, source=scenario.id)
+            yield SimFrame(frame, frame_truth(scene, frame.T_world_cam), stamp_of(i))
+    finally:
+        renderer.close()
+
+
+def write_sim_frames(writer: BagWriter, frames, depth_encoding: str = "32FC1", with_cloud: bool = True,
+                     with_rgb_in_cloud: bool = True) -> int:
+    """Write :class:`SimFrame` s into an open :class:`BagWriter` (topics in the module docstring).
+
+    Returns:
+        The number of frames written.
+    """
+    ts = writer.typestore
+    n = 0
+    for sf in frames:
+        f, truth, t = sf.frame, sf.truth, sf.stamp_ns
+        T_world_base = np.asarray(truth.T_world_base)
+        T_base_cam = invert_transform(T_world_base) @ np.asarray(f.T_world_cam)
+        if n == 0:
+            writer.write("/tf_static", msgs.tf_message(ts, [(BASE, CAM, T_base_cam)], t), t)
+        writer.write("/tf", msgs.tf_message(ts, [(WORLD, BASE, T_world_base)], t), t)
+        up_base = T_world_base[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+        writer.write(IMU_TOPIC, msgs.imu(ts, up_base, t, BASE, R_world_imu=T_world_base[:3, :3]), t)
+        writer.write(DEPTH_INFO_TOPIC, msgs.camera_info(ts, f.intrinsics, t, CAM), t)
+        writer.write(DEPTH_TOPIC, msgs.depth_image(ts, f.depth, t, CAM, depth_encoding), t)
+        if f.rgb is not None:
+            writer.write(RGB_INFO_TOPIC, msgs.camera_info(ts, f.intrinsics, t, CAM), t)
+            writer.write(RGB_TOPIC, msgs.rgb_image(ts, f.rgb, t, CAM), t)
+        if with_cloud:
+            writer.write(CLOUD_TOPIC, msgs.pointcloud2(ts, f.points, t, CAM, f.rgb if with_rgb_in_cloud else None), t)
+        writer.write(TRUTH_TOPIC, mk.truth_markers(ts, truth, t, CAM, WORLD), t)
+        n += 1
+    return n
+
+
+def export_scenario(scenario, out: str | Path, n_frames: int, run_seed: int = 0, noise: bool = True,
+                    fmt: str | None = None, depth_encoding: str = "32FC1", progress=None) -> dict[str, int]:
+    """Render a scenario and write it as a bag at ``out`` (format from the name, or ``fmt``).
+
+    Args:
+        progress: optional callable taking the number of frames just written (a progress bar).
+
+    Returns:
+        Messages written per topic.
+    """
+    def frames():
+        for sf in render_frames(scenario, n_frames, run_seed, noise):
+            yield sf
+            if progress is not None:
+                progress(1)
+
+    with BagWriter(out, fmt) as w:
+        write_sim_frames(w, frames(), depth_encoding)
+    return dict(w.counts)
