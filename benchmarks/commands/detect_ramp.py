@@ -137,8 +137,12 @@ def run(args) -> int:
         raise WheelsimError("--up x,y,z is required (the up direction in the file's frame)")
     params = _params(args)
     res = detect_ramps(data, params, up_cam=up)
-    n_points = int(np.isfinite(data.depth).sum()) if hasattr(data, "depth") else int(
-        np.isfinite(np.asarray(data).reshape(-1, 3)).all(axis=1).sum())
+    # valid points: finite and not all zero (the detector's "missing" rule for clouds)
+    if hasattr(data, "depth"):
+        n_points = int(np.isfinite(data.depth).sum())
+    else:
+        flat = np.asarray(data).reshape(-1, 3)
+        n_points = int((np.isfinite(flat).all(axis=1) & (flat != 0).any(axis=1)).sum())
     out = {
         "file": str(args.file), "n_points": n_points, "up": up.tolist(), "preset": args.preset,
         "profile": params.profile, "reason": res.reason, "n_detections": len(res.detections),

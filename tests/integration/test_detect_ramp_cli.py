@@ -96,6 +96,29 @@ def test_paper_preset_on_a_flush_1_12_ramp_finds_nothing(tmp_path, capsys):
     assert rc == 0 and res["n_detections"] == 1
 
 
+def test_out_with_nothing_cleared_still_prints_the_json_and_writes_an_empty_cloud(tmp_path, capsys):
+    """Issue 10: ``--out`` when the costmap cloud is empty printed nothing and exited 2."""
+    import cv2
+
+    intr = CameraIntrinsics.from_fovy(64, 48, 0.8)
+    cam = tmp_path / "cam.yaml"
+    cam.write_text(yaml.safe_dump(intr.to_camera_info()))
+    png = tmp_path / "nodepth.png"
+    cv2.imwrite(str(png), np.zeros((48, 64), np.uint16))  # every pixel "no return"
+    for name in ("empty.pcd", "empty.ply"):
+        out = tmp_path / name
+        rc, res, err = _run([str(png), "--intrinsics", str(cam), "--up=0,-1,0", "--out", str(out)], capsys)
+        assert rc == 0, err
+        assert res["n_points"] == 0 and res["n_detections"] == 0 and res["reason"] == "all_nan"
+        assert res["n_cleared_points"] == 0 and res["out"] == str(out) and "empty" in res["out_note"]
+        text = out.read_text()
+        assert ("POINTS 0" in text and "FIELDS x y z" in text) if name.endswith(".pcd") else "element vertex 0" in text
+    # an output that cannot be written: the JSON is printed first, then one error line, exit 2
+    rc = cli_main(["detect-ramp", str(png), "--intrinsics", str(cam), "--up=0,-1,0", "--out", str(tmp_path / "x.txt")])
+    cap = capsys.readouterr()
+    assert rc == 2 and json.loads(cap.out)["reason"] == "all_nan" and ".pcd or .ply" in cap.err
+
+
 def test_explicit_up_and_errors(exported, capsys, tmp_path):
     sf, files = exported
     up = ",".join(f"{x:.6f}" for x in sf.frame.up_cam)
@@ -157,7 +180,8 @@ def test_kinect_v2_stairs_pcd_has_no_ramp(frame, capsys):
         for preset in ("default",):
             rc, res, err = _run([str(pcd), "--up=" + ",".join(map(str, up)), "--preset", preset], capsys)
             assert rc == 0, err
-            assert res["n_points"] == 512 * 424 - 0 or res["n_points"] > 200000
+            # PROVENANCE.md: 512 x 424 points, 0 NaN, 109 all-zero (missing) points
+            assert res["n_points"] == 512 * 424 - 109
             assert res["n_detections"] == 0, (frame, up, res["detections"])
 
 
