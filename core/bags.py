@@ -3,8 +3,8 @@
 Decoded here (all to SI units, in the message's own ``frame_id``):
 
 * ``sensor_msgs/PointCloud2``: any field layout with ``x``, ``y``, ``z`` as float32 or float64,
-  either byte order, padded rows; organized clouds (height > 1) keep their (H, W, 3) grid with NaN
-  where a point is missing, unorganized ones give (N, 3) with non-finite points dropped;
+  either byte order, padded rows; organized clouds (height > 1) keep their (H, W, 3) grid (a missing
+  point NaN or all zero, the detectors' rule), unorganized ones give (N, 3) with those dropped;
 * ``sensor_msgs/Image`` depth: ``16UC1`` (millimetres, 0 = missing) and ``32FC1`` (metres, NaN or
   0 = missing), with the ``sensor_msgs/CameraInfo`` of the same camera -> a :class:`core.frame.Frame`;
 * ``sensor_msgs/Imu``: at rest the accelerometer measures the reaction to gravity, which points
@@ -61,8 +61,8 @@ class BagSample:
         stamp_ns: the header stamp in nanoseconds (the bag's log time when the header's is 0).
         log_time_ns: the time the message was recorded, nanoseconds.
         frame_id: the header's frame (the frame of ``points`` / ``frame``).
-        points: PointCloud2 topics: (H, W, 3) float32 for organized clouds (NaN = missing) or
-            (N, 3) float32 (finite points only), metres; None for image topics or bad messages.
+        points: PointCloud2 topics: (H, W, 3) float32 for organized clouds (NaN or all-zero =
+            missing) or (N, 3) float32 (valid points only), metres; None otherwise.
         frame: depth image topics: the Frame (depth in metres, NaN missing; ``T_world_cam`` is
             the identity: a bag has no world); None otherwise.
         rgb: colour image topics: (H, W, 3) uint8 RGB; None otherwise.
@@ -109,8 +109,11 @@ def pointcloud2_xyz(msg) -> np.ndarray:
     """x, y, z of a ``sensor_msgs/PointCloud2`` as float32 metres.
 
     Returns:
-        (H, W, 3) for an organized cloud (height > 1), NaN where a point is missing (non-finite
-        or all zero); else (N, 3) with the non-finite and all-zero points dropped.
+        (H, W, 3) for an organized cloud (height > 1), points kept in place as the message has
+        them (a missing point is NaN or all zero, the detectors' rule, as in ``core.io_readers``);
+        else (N, 3) with the non-finite and all-zero points dropped. For the common layout (x y z
+        float32 at offsets 0, 4, 8, native byte order) the organized grid is a read-only view of
+        the message's buffer.
 
     Raises:
         WheelsimError: no float x/y/z fields, or a data buffer shorter than the header says.
@@ -121,31 +124,38 @@ def pointcloud2_xyz(msg) -> np.ndarray:
         raise WheelsimError(f"PointCloud2: expected fields x, y, z; missing {missing} "
                             f"(has {sorted(fields)})")
     endian = ">" if msg.is_bigendian else "<"
-    names, formats, offsets = [], [], []
+    formats, offsets = [], []
     for n in ("x", "y", "z"):
         f = fields[n]
         if f.datatype not in (7, 8):
             raise WheelsimError(f"PointCloud2: field {n}: expected float32 (7) or float64 (8), got datatype {f.datatype}")
-        names.append(n)
         formats.append(endian + _FIELD_DTYPES[f.datatype])
         offsets.append(int(f.offset))
     H, W, step, row_step = int(msg.height), int(msg.width), int(msg.point_step), int(msg.row_step)
-    dt = np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": step})
     buf = np.asarray(msg.data, dtype=np.uint8)
     if H * W == 0:
         return np.zeros((0, 3), np.float32)
-    if step < dt.itemsize or row_step < W * step or buf.size < (H - 1) * row_step + W * step:
+    end = max(o + np.dtype(f).itemsize for o, f in zip(offsets, formats))
+    if step < end or row_step < W * step or buf.size < (H - 1) * row_step + W * step:
         raise WheelsimError(f"PointCloud2: {H}x{W} points of {step} bytes (rows of {row_step}) need "
                             f"{(H - 1) * row_step + W * step} bytes, the message holds {buf.size}")
-    rec = np.ndarray((H, W), dtype=dt, buffer=buf, strides=(row_step, step))
-    pts = np.empty((H, W, 3), np.float32)
-    for k, n in enumerate(names):
-        pts[..., k] = rec[n]
-    bad = ~np.isfinite(pts).all(axis=2) | (pts == 0).all(axis=2)
+    f32 = np.dtype("<f4") if endian == "<" else np.dtype(">f4")
+    if (offsets == [0, 4, 8] and all(np.dtype(f) == f32 for f in formats) and step % 4 == 0
+            and row_step % 4 == 0 and f32.isnative):
+        # the common layout (PCL, every RGB-D driver): a read-only float32 view of the message's
+        # buffer, no copy (decoding a 640x480 cloud would otherwise cost a few ms per message)
+        pts = np.ndarray((H, W, 3), dtype=np.float32, buffer=buf, strides=(row_step, step, 4))
+        pts.setflags(write=False)
+    else:
+        dt = np.dtype({"names": ["x", "y", "z"], "formats": formats, "offsets": offsets, "itemsize": step})
+        rec = np.ndarray((H, W), dtype=dt, buffer=buf, strides=(row_step, step))
+        pts = np.empty((H, W, 3), np.float32)
+        for k, n in enumerate(("x", "y", "z")):
+            pts[..., k] = rec[n]
     if H > 1:
-        pts[bad] = np.nan
         return pts
-    return pts.reshape(-1, 3)[~bad.reshape(-1)]
+    flat = pts.reshape(-1, 3)
+    return flat[np.isfinite(flat).all(axis=1) & (flat != 0).any(axis=1)]
 
 
 def image_depth(msg) -> np.ndarray:
@@ -323,7 +333,7 @@ def _info_topic_for(topic: str, topics: dict) -> str | None:
 
 
 def read_stream(path: str | Path, topic: str, *, imu_topic: str | None = None, info_topic: str | None = None,
-                base_frame: str = "base_link") -> Iterator[BagSample]:
+                base_frame: str = "base_link", on_open=None) -> Iterator[BagSample]:
     """Decode every message of ``topic`` (PointCloud2, depth or colour Image), in recording order.
 
     Args:
@@ -333,6 +343,9 @@ def read_stream(path: str | Path, topic: str, *, imu_topic: str | None = None, i
             message before it, rotated into the sample's frame through tf.
         info_topic: the CameraInfo of a depth image topic (default: the ``camera_info`` beside it).
         base_frame: the robot base frame (z up) for ``T_base_cam`` and, without an IMU, ``up``.
+        on_open: optional callable given the bag's topics (name -> :class:`TopicInfo`) once the
+            bag is open and the topics are checked (e.g. to size a progress bar without opening
+            the bag twice).
 
     Yields:
         One :class:`BagSample` per message of ``topic`` (with ``error`` set for a bad one).
@@ -365,6 +378,8 @@ def read_stream(path: str | Path, topic: str, *, imu_topic: str | None = None, i
                                     f"(looked for {info_topic or topic.rsplit('/', 1)[0] + '/camera_info'}); "
                                     f"the bag has {_topic_list(topics)}")
             wanted.add(info_topic)
+        if on_open is not None:
+            on_open({n: TopicInfo(n, t.msgtype or "", int(t.msgcount)) for n, t in topics.items()})
         tf_topics = {n for n, t in topics.items() if t.msgtype in TF_TYPES}
         wanted |= tf_topics
         conns = [c for c in reader.connections if c.topic in wanted]

@@ -55,13 +55,15 @@ def run_bag(args, params, up) -> int:
                             f"it has {', '.join(sorted(bag_topics(args.file))) or 'no topics'}")
     if up is not None and args.imu_topic:
         raise WheelsimError("give either --up or --imu-topic, not both")
-    total = bag_topics(args.file).get(args.topic)
     bar = None
-    if not args.no_progress:
-        from tqdm import tqdm
 
-        bar = tqdm(total=total.count if total else None, unit="msg", desc="detect-ramp", file=sys.stderr,
-                   disable=None)
+    def progress(topics) -> None:  # sized once the bag is open (it is opened once)
+        nonlocal bar
+        if not args.no_progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=topics[args.topic].count, unit="msg", desc="detect-ramp", file=sys.stderr, disable=None)
+
     writer = ResultWriter(args.out, base_frame=args.base_frame) if args.out else None
     n = skipped = with_ramp = with_trav = 0
     detect_s = 0.0
@@ -70,7 +72,7 @@ def run_bag(args, params, up) -> int:
         if writer is not None:
             writer.__enter__()
         for r in stream_ramps(args.file, args.topic, params, up=up, imu_topic=args.imu_topic,
-                              info_topic=args.info_topic, base_frame=args.base_frame):
+                              info_topic=args.info_topic, base_frame=args.base_frame, on_open=progress):
             n += 1
             line = message_json(r)
             if r.error:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+import shutil
 from typing import Iterator
 
 import numpy as np
@@ -30,6 +31,7 @@ import numpy as np
 from benchmarks.rosio import markers as mk
 from benchmarks.rosio import messages as msgs
 from benchmarks.rosio.writer import BagWriter
+from core.errors import WheelsimError
 from core.frame import invert_transform
 from core.seeding import frame_seed, noise_bank_seed
 
@@ -91,34 +93,87 @@ def render_frames(scenario, n_frames: int, run_seed: int = 0, noise: bool = True
         renderer.close()
 
 
+def write_sim_frame(writer: BagWriter, sf: SimFrame, first: bool, depth_encoding: str = "32FC1",
+                    with_cloud: bool = True, with_rgb_in_cloud: bool = True) -> None:
+    """Write one :class:`SimFrame` into an open :class:`BagWriter` (topics in the module docstring);
+    ``first`` also writes ``/tf_static`` (the mount is rigid)."""
+    ts = writer.typestore
+    f, truth, t = sf.frame, sf.truth, sf.stamp_ns
+    T_world_base = np.asarray(truth.T_world_base)
+    T_base_cam = invert_transform(T_world_base) @ np.asarray(f.T_world_cam)
+    if first:
+        writer.write("/tf_static", msgs.tf_message(ts, [(BASE, CAM, T_base_cam)], t), t)
+    writer.write("/tf", msgs.tf_message(ts, [(WORLD, BASE, T_world_base)], t), t)
+    up_base = T_world_base[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+    writer.write(IMU_TOPIC, msgs.imu(ts, up_base, t, BASE, R_world_imu=T_world_base[:3, :3]), t)
+    writer.write(DEPTH_INFO_TOPIC, msgs.camera_info(ts, f.intrinsics, t, CAM), t)
+    writer.write(DEPTH_TOPIC, msgs.depth_image(ts, f.depth, t, CAM, depth_encoding), t)
+    if f.rgb is not None:
+        writer.write(RGB_INFO_TOPIC, msgs.camera_info(ts, f.intrinsics, t, CAM), t)
+        writer.write(RGB_TOPIC, msgs.rgb_image(ts, f.rgb, t, CAM), t)
+    if with_cloud:
+        writer.write(CLOUD_TOPIC, msgs.pointcloud2(ts, f.points, t, CAM, f.rgb if with_rgb_in_cloud else None), t)
+    writer.write(TRUTH_TOPIC, mk.truth_markers(ts, truth, t, CAM, WORLD), t)
+
+
 def write_sim_frames(writer: BagWriter, frames, depth_encoding: str = "32FC1", with_cloud: bool = True,
                      with_rgb_in_cloud: bool = True) -> int:
-    """Write :class:`SimFrame` s into an open :class:`BagWriter` (topics in the module docstring).
-
-    Returns:
-        The number of frames written.
-    """
-    ts = writer.typestore
+    """Write :class:`SimFrame` s into an open :class:`BagWriter`; returns how many."""
     n = 0
     for sf in frames:
-        f, truth, t = sf.frame, sf.truth, sf.stamp_ns
-        T_world_base = np.asarray(truth.T_world_base)
-        T_base_cam = invert_transform(T_world_base) @ np.asarray(f.T_world_cam)
-        if n == 0:
-            writer.write("/tf_static", msgs.tf_message(ts, [(BASE, CAM, T_base_cam)], t), t)
-        writer.write("/tf", msgs.tf_message(ts, [(WORLD, BASE, T_world_base)], t), t)
-        up_base = T_world_base[:3, :3].T @ np.array([0.0, 0.0, 1.0])
-        writer.write(IMU_TOPIC, msgs.imu(ts, up_base, t, BASE, R_world_imu=T_world_base[:3, :3]), t)
-        writer.write(DEPTH_INFO_TOPIC, msgs.camera_info(ts, f.intrinsics, t, CAM), t)
-        writer.write(DEPTH_TOPIC, msgs.depth_image(ts, f.depth, t, CAM, depth_encoding), t)
-        if f.rgb is not None:
-            writer.write(RGB_INFO_TOPIC, msgs.camera_info(ts, f.intrinsics, t, CAM), t)
-            writer.write(RGB_TOPIC, msgs.rgb_image(ts, f.rgb, t, CAM), t)
-        if with_cloud:
-            writer.write(CLOUD_TOPIC, msgs.pointcloud2(ts, f.points, t, CAM, f.rgb if with_rgb_in_cloud else None), t)
-        writer.write(TRUTH_TOPIC, mk.truth_markers(ts, truth, t, CAM, WORLD), t)
+        write_sim_frame(writer, sf, n == 0, depth_encoding, with_cloud, with_rgb_in_cloud)
         n += 1
     return n
+
+
+class BagSink:
+    """A runner sink (``benchmarks.sinks.RecordSink``): one bag per scenario run in ``out_dir``,
+    ``<scenario id>__<key>.<ext>``, with the frames as :func:`write_sim_frame` writes them plus the
+    detector's markers on ``/wheelsim/ramps`` when the record's result is a ramp result.
+
+    Args:
+        out_dir: folder for the bags (created).
+        fmt: ``mcap`` (default), ``ros1`` or ``sqlite3``.
+        depth_encoding: ``32FC1`` or ``16UC1``.
+    """
+
+    EXT = {"mcap": ".mcap", "ros1": ".bag", "sqlite3": ""}
+
+    def __init__(self, out_dir: str | Path, fmt: str = "mcap", depth_encoding: str = "32FC1") -> None:
+        if fmt not in self.EXT:
+            raise WheelsimError(f"BagSink.fmt: expected one of {sorted(self.EXT)}, got {fmt!r}")
+        self.out_dir, self.fmt, self.depth_encoding = str(out_dir), fmt, depth_encoding
+        self._w: BagWriter | None = None
+        self._n = 0
+
+    def outputs(self, scenario_id: str, key: str) -> list[Path]:
+        return [Path(self.out_dir) / f"{scenario_id}__{key}{self.EXT[self.fmt] or '_ros2'}"]
+
+    def open(self, scenario, geometry, key: str) -> None:
+        (path,) = self.outputs(scenario.id, key)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if path.is_dir():
+            shutil.rmtree(path)
+        elif path.exists():
+            path.unlink()
+        self._w = BagWriter(path, self.fmt)
+        self._w.open()
+        self._n = 0
+
+    def frame(self, record) -> None:
+        if self._w is None or record.frame is None:
+            return
+        sf = SimFrame(record.frame, record.truth, stamp_of(record.frame_index))
+        write_sim_frame(self._w, sf, self._n == 0, self.depth_encoding)
+        if hasattr(record.result, "detections") and hasattr(record.result, "cleared_points"):
+            self._w.write("/wheelsim/ramps", mk.detection_markers(self._w.typestore, record.result, sf.stamp_ns, CAM),
+                          sf.stamp_ns)
+        self._n += 1
+
+    def close(self) -> None:
+        if self._w is not None:
+            self._w.close()
+            self._w = None
 
 
 def export_scenario(scenario, out: str | Path, n_frames: int, run_seed: int = 0, noise: bool = True,

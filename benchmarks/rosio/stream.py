@@ -81,7 +81,8 @@ def _unit(v, what: str) -> np.ndarray:
 
 
 def stream_ramps(bag_path: str | Path, topic: str, params=None, *, up=None, imu_topic: str | None = None,
-                 info_topic: str | None = None, base_frame: str = "base_link") -> Iterator[RampStreamResult]:
+                 info_topic: str | None = None, base_frame: str = "base_link",
+                 on_open=None) -> Iterator[RampStreamResult]:
     """Run the ramp detector on every message of ``topic``.
 
     Args:
@@ -93,6 +94,7 @@ def stream_ramps(bag_path: str | Path, topic: str, params=None, *, up=None, imu_
         imu_topic: a ``sensor_msgs/Imu`` topic giving the up vector.
         info_topic: CameraInfo topic of a depth image topic (default: the one beside it).
         base_frame: the robot base frame for tf.
+        on_open: passed to :func:`core.bags.read_stream` (called with the bag's topics).
 
     Yields:
         One :class:`RampStreamResult` per message.
@@ -104,7 +106,8 @@ def stream_ramps(bag_path: str | Path, topic: str, params=None, *, up=None, imu_
 
     params = RampParams.default() if params is None else params
     fixed_up = _unit(up, "up") if up is not None else None
-    for s in read_stream(bag_path, topic, imu_topic=imu_topic, info_topic=info_topic, base_frame=base_frame):
+    for s in read_stream(bag_path, topic, imu_topic=imu_topic, info_topic=info_topic, base_frame=base_frame,
+                         on_open=on_open):
         if s.error:
             yield RampStreamResult(s, None, None, 0.0, s.error)
             continue

@@ -84,11 +84,7 @@ def test_kinect_v2_organized_cloud_through_a_ros1_bag(tmp_path):
         assert r.error is None and r.sample.points.shape == (424, 512, 3)
         np.testing.assert_allclose(r.up, [-1, 0, 0])
         from_file = read_point_cloud(KINECT / f"{fr}_cloud.pcd")
-        # the bag reader marks the PCD's all-zero points missing (NaN); the file reader keeps the zeros
-        zeros = (from_file == 0).all(axis=2)
-        assert 0 < zeros.sum() < 1000
-        np.testing.assert_array_equal(r.sample.points[~zeros], from_file[~zeros])
-        assert np.isnan(r.sample.points[zeros]).all()
+        np.testing.assert_array_equal(r.sample.points, from_file)  # the 109 all-zero points kept, as the file reader does
         _same(detect_ramps(from_file, params, up_cam=np.array([-1.0, 0.0, 0.0])), r.result)
         assert not r.result.detections  # a staircase: no ramp (tests/integration/test_detect_ramp_cli.py)
 

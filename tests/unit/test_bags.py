@@ -55,16 +55,18 @@ def test_pointcloud2_any_layout_organized_and_not():
         msg = _cloud_msg(data, fields, step=24, row_pad=8, big=big)
         out = pointcloud2_xyz(msg)
         assert out.shape == (3, 4, 3) and out.dtype == np.float32
-        exp = P.copy()
-        exp[0, 3] = np.nan
-        np.testing.assert_array_equal(out, exp)
+        np.testing.assert_array_equal(out, P)  # organized: kept in place (NaN and all-zero = missing)
     # unorganized: missing points dropped
     flat = _cloud_msg(P.reshape(-1, 3), {"x": (0, 7), "y": (4, 7), "z": (8, 7)}, step=12)
     out = pointcloud2_xyz(flat)
     keep = np.isfinite(P.reshape(-1, 3)).all(1) & ~(P.reshape(-1, 3) == 0).all(1)
     np.testing.assert_array_equal(out, P.reshape(-1, 3)[keep])
     # the builder round-trips too (float32, NaN kept in the grid)
-    np.testing.assert_array_equal(pointcloud2_xyz(M.pointcloud2(TS2, exp, 0, "cam")), exp)
+    np.testing.assert_array_equal(pointcloud2_xyz(M.pointcloud2(TS2, P, 0, "cam")), P)
+    # the fast path (x y z float32 at 0, 4, 8) with extra fields and padded rows
+    fast = _cloud_msg(np.concatenate([P, intensity], axis=2), {"x": (0, 7), "y": (4, 7), "z": (8, 7), "i": (12, 7)},
+                      step=20, row_pad=12)
+    np.testing.assert_array_equal(pointcloud2_xyz(fast), P)
 
 
 def test_pointcloud2_errors_name_what_is_wrong():

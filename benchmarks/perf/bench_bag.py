@@ -1,0 +1,167 @@
+"""``wheelsim bench bag``: ``detect-ramp BAG`` messages per second vs the detector's own rate on the same frames.
+
+A Table I scenario is rendered (MuJoCo EGL, its sensor noise, the sweep's seeding); its frames are
+written ``--repeat`` times each (>= 100 messages by default) as an organized PointCloud2 topic
+(640 x 480, x y z float32) with an Imu and tf into a bag (``--format``: mcap, ros1 or sqlite3).
+Then, alternately for ``--trials`` trials:
+
+  detector   ``detect_ramps`` on the same point arrays, one after another (the detector's own rate)
+  stream     the bag mode of ``wheelsim detect-ramp BAG --topic ... --imu-topic /imu`` end to end:
+             reading, deserializing, decoding PointCloud2, the up vector from the IMU through tf,
+             detecting, one JSON line per message (to memory), the summary
+
+Goal: stream rate within 10% of the detector's (ratio >= 0.90). Rates are judged on process CPU
+time (robust to other processes taking the cores of a shared machine; on an idle core it equals
+wall time), best trial of each; wall-clock figures are printed beside them. Prints the figures and
+writes them as JSON (``--json``, default ``bench_bag.json``) with the commit, CPU and load average.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import os
+import platform
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+GOAL_RATIO = 0.90
+
+
+def _commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10,
+                              cwd=Path(__file__).resolve().parent).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return ""
+
+
+def _cpu() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor()
+
+
+def make_bag(path: Path, scenario_id: str, n_frames: int, repeat: int, fmt: str | None, seed: int):
+    """Render and write the bench bag; returns the frames (in message order)."""
+    from benchmarks.rosio.export import SimFrame, render_frames, stamp_of
+    from benchmarks.rosio.writer import BagWriter
+    from scenarios.model import catalogue_path, load_catalogue
+
+    s = next(x for x in load_catalogue(catalogue_path("table1")) if x.id == scenario_id)
+    rendered = list(render_frames(s, n_frames, run_seed=seed))
+    order = [rendered[k % n_frames] for k in range(n_frames * repeat)]
+    msgs = [SimFrame(sf.frame, sf.truth, stamp_of(k)) for k, sf in enumerate(order)]
+    with BagWriter(path, fmt) as w:
+        # only what the stream reads: tf, the IMU and the cloud (no RGB, no depth image, no truth)
+        from benchmarks.rosio import messages as M
+        from benchmarks.rosio.export import BASE, CAM, CLOUD_TOPIC, IMU_TOPIC, WORLD
+        from core.frame import invert_transform
+
+        ts = w.typestore
+        for k, sf in enumerate(msgs):
+            T_wb = np.asarray(sf.truth.T_world_base)
+            t = sf.stamp_ns
+            if k == 0:
+                w.write("/tf_static", M.tf_message(ts, [(BASE, CAM, invert_transform(T_wb) @ sf.frame.T_world_cam)], t), t)
+            w.write("/tf", M.tf_message(ts, [(WORLD, BASE, T_wb)], t), t)
+            w.write(IMU_TOPIC, M.imu(ts, T_wb[:3, :3].T @ [0, 0, 1.0], t, BASE), t)
+            w.write(CLOUD_TOPIC, M.pointcloud2(ts, sf.frame.points, t, CAM), t)
+    return msgs
+
+
+def time_detector(msgs, params) -> tuple[float, float]:
+    """(wall, CPU) seconds of ``detect_ramps`` over the messages' point arrays."""
+    from perception import detect_ramps
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    for sf in msgs:
+        detect_ramps(sf.frame.points, params, up_cam=sf.frame.up_cam)
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
+def time_stream(bag: Path, params) -> tuple[float, float, dict]:
+    """(wall, CPU) seconds of the CLI's bag mode over the bag, and its summary."""
+    from benchmarks.rosio.detect_cli import run_bag
+    from benchmarks.rosio.export import CLOUD_TOPIC, IMU_TOPIC
+
+    args = argparse.Namespace(file=str(bag), topic=CLOUD_TOPIC, imu_topic=IMU_TOPIC, info_topic=None,
+                              base_frame="base_link", out=None, no_progress=True)
+    buf = io.StringIO()
+    t0, c0 = time.perf_counter(), time.process_time()
+    with contextlib.redirect_stdout(buf):
+        run_bag(args, params, None)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    lines = buf.getvalue().splitlines()
+    return wall, cpu, json.loads(lines[-1])["summary"]
+
+
+def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(prog="wheelsim bench bag", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", default="t1_r03_indoor_asc_20_2.0", help="Table I scenario id")
+    ap.add_argument("--frames", type=int, default=20, help="distinct rendered frames (default 20)")
+    ap.add_argument("--repeat", type=int, default=5, help="times each frame is written (default 5: 100 messages)")
+    ap.add_argument("--trials", type=int, default=3, help="alternating trials of each measurement (default 3)")
+    ap.add_argument("--format", choices=["mcap", "ros1", "sqlite3"], default="mcap")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", default="bench_bag.json", help="write the figures here (default bench_bag.json)")
+    a = ap.parse_args(argv)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import cv2
+
+    cv2.setNumThreads(1)
+    from perception import RampParams
+
+    params = RampParams.default()
+    suffix = {"mcap": ".mcap", "ros1": ".bag", "sqlite3": ""}[a.format]
+    with tempfile.TemporaryDirectory(prefix="wheelsim-bench-bag-") as d:
+        bag = Path(d) / f"bench{suffix or '_ros2'}"
+        t0 = time.perf_counter()
+        msgs = make_bag(bag, a.scenario, a.frames, a.repeat, a.format, a.seed)
+        made = time.perf_counter() - t0
+        size = sum(p.stat().st_size for p in ([bag] if bag.is_file() else bag.rglob("*")))
+        n = len(msgs)
+        time_detector(msgs[:2], params)  # warm-up (imports, first-call allocations)
+        det, stm, det_w, stm_w, summaries = [], [], [], [], []
+        for _ in range(a.trials):
+            w, c = time_detector(msgs, params)
+            det.append(c)
+            det_w.append(w)
+            w, c, summary = time_stream(bag, params)
+            stm.append(c)
+            stm_w.append(w)
+            summaries.append(summary)
+    det_hz, stm_hz = n / min(det), n / min(stm)
+    ratio = stm_hz / det_hz
+    ratio_wall = (n / min(stm_w)) / (n / min(det_w))
+    res = {
+        "bench": "bag", "commit": _commit(), "cpu": _cpu(), "cpus": os.cpu_count(), "load_avg": list(os.getloadavg()),
+        "scenario": a.scenario, "format": a.format, "messages": n, "distinct_frames": a.frames, "bag_bytes": size,
+        "bag_write_s": made, "detector_cpu_s": det, "stream_cpu_s": stm, "detector_wall_s": det_w,
+        "stream_wall_s": stm_w, "detector_hz": det_hz, "stream_hz": stm_hz, "ratio": ratio, "ratio_wall": ratio_wall, "goal_ratio": GOAL_RATIO, "goal_met": ratio >= GOAL_RATIO,
+        "frames_with_ramp": summaries[-1]["frames_with_ramp"], "skipped": summaries[-1]["skipped"],
+    }
+    print(f"wheelsim bench bag: {n} PointCloud2 messages (640x480 organized, {a.frames} distinct frames of "
+          f"{a.scenario}) in a {a.format} bag of {size / 1e6:.0f} MB; load average {res['load_avg'][0]:.2f} on "
+          f"{res['cpus']} CPUs ({res['cpu']})")
+    for name, cpu, wall, hz in (("detector alone ", det, det_w, det_hz), ("detect-ramp BAG", stm, stm_w, stm_hz)):
+        print(f"  {name}  CPU best of {a.trials}: {min(cpu):.3f} s => {hz:.1f} msg/s "
+              f"(CPU {', '.join(f'{x:.3f}' for x in cpu)} s; wall {', '.join(f'{x:.3f}' for x in wall)} s)")
+    print(f"  ramp found in {res['frames_with_ramp']}/{n} messages, {res['skipped']} skipped")
+    print(f"  ratio stream / detector = {ratio:.3f} on CPU time, {ratio_wall:.3f} on wall time "
+          f"(goal >= {GOAL_RATIO:.2f}: {'met' if res['goal_met'] else 'NOT met'})")
+    if a.json:
+        Path(a.json).write_text(json.dumps(res, indent=1))
+        print(f"  figures: {a.json}")
+    return 0

@@ -1,0 +1,70 @@
+"""``wheelsim export-bag``: the exported frames are the sweep's frames bit for bit (same seeding), the
+bag holds every topic, user mistakes exit 2 with one line; the runner sink writes one bag per run."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from benchmarks.cli import main as cli_main
+from benchmarks.rosio.export import CLOUD_TOPIC, DEPTH_TOPIC, BagSink, render_frames
+from core.bags import bag_topics, read_stream
+from scenarios.model import catalogue_path, load_catalogue
+
+SID = "t1_r03_indoor_asc_20_2.0"
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return next(x for x in load_catalogue(catalogue_path("table1")) if x.id == SID)
+
+
+def test_export_bag_frames_are_the_sweeps(scenario, tmp_path, capsys):
+    from benchmarks.sweep import SweepConfig, run_scenario
+
+    out = tmp_path / "run.bag"
+    rc = cli_main(["export-bag", SID, str(out), "--frames", "2", "--seed", "7"])
+    info = json.loads(capsys.readouterr().out)
+    assert rc == 0 and info["frames"] == 2 and info["run_seed"] == 7
+    assert info["topics"][CLOUD_TOPIC] == 2 and info["topics"]["/tf_static"] == 1
+    cfg = SweepConfig(scenarios=(scenario,), run_seed=7, frames_scale=0.0, min_frames=2)
+    _, kept = run_scenario(scenario, cfg, keep_frames=True)
+    assert len(kept) == 2
+    got = list(read_stream(out, DEPTH_TOPIC))
+    for (frame, *_), s in zip(kept, got):
+        np.testing.assert_array_equal(s.frame.depth, frame.depth)  # noise and pose jitter included
+    assert not np.array_equal(got[0].frame.depth, got[1].frame.depth)
+    topics = bag_topics(out)
+    assert topics["/camera/color/image_raw"].count == 2 and topics["/wheelsim/truth"].count == 2
+
+
+def test_export_bag_user_errors_exit_2(tmp_path, capsys):
+    rc = cli_main(["export-bag", "no_such_scenario", str(tmp_path / "x.mcap")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "no scenario 'no_such_scenario'" in err and len(err.strip().splitlines()) == 1
+    (tmp_path / "taken.mcap").write_text("")
+    rc = cli_main(["export-bag", SID, str(tmp_path / "taken.mcap"), "--frames", "1"])
+    assert rc == 2 and "exists already" in capsys.readouterr().err
+    (tmp_path / "run").mkdir()
+    rc = cli_main(["export-bag", str(tmp_path / "run"), str(tmp_path / "y.mcap")])
+    assert rc == 2 and "no manifest.json" in capsys.readouterr().err
+    rc = cli_main(["export-bag", SID, str(tmp_path / "z.mcap"), "--frames", "0"])
+    assert rc == 2 and "--frames" in capsys.readouterr().err
+
+
+def test_bag_sink_writes_one_bag_per_run_with_detections(scenario, tmp_path):
+    from benchmarks.sinks import FrameRecord
+    from perception import detect_ramps
+
+    sink = BagSink(tmp_path / "bags", fmt="mcap")
+    sink.open(scenario, None, "k1")
+    for sf in render_frames(scenario, 2):
+        res = detect_ramps(sf.frame)
+        sink.frame(FrameRecord(SID, sf.frame.frame_index, sf.frame, None, sf.truth, res, {}))
+    sink.close()
+    (path,) = sink.outputs(SID, "k1")
+    assert path.is_file() and path.name == f"{SID}__k1.mcap"
+    t = bag_topics(path)
+    assert t["/wheelsim/ramps"].count == 2 and t[CLOUD_TOPIC].count == 2
