@@ -1,16 +1,8 @@
 """Reading ROS recordings (ROS 1 ``.bag``, ROS 2 sqlite3 and MCAP) with ``rosbags``, no ROS needed.
 
-Decoded here (all to SI units, in the message's own ``frame_id``):
-
-* ``sensor_msgs/PointCloud2``: any field layout with ``x``, ``y``, ``z`` as float32 or float64,
-  either byte order, padded rows; organized clouds (height > 1) keep their (H, W, 3) grid (a missing
-  point NaN or all zero, the detectors' rule), unorganized ones give (N, 3) with those dropped;
-* ``sensor_msgs/Image`` depth: ``16UC1`` (millimetres, 0 = missing) and ``32FC1`` (metres, NaN or
-  0 = missing), with the ``sensor_msgs/CameraInfo`` of the same camera -> a :class:`core.frame.Frame`;
-* ``sensor_msgs/Imu``: at rest the accelerometer measures the reaction to gravity, which points
-  up: ``up = a / |a|`` in the IMU's frame, rotated into the sensor's frame through tf;
-* ``tf`` / ``tf_static`` (``tf2_msgs/TFMessage``): a small buffer of the latest transforms, for
-  the camera's pose in the base frame (``T_base_cam``) and the up vector when there is no IMU.
+Decoded (to SI units, in the message's own ``frame_id``; details in docs/ros.md): PointCloud2 of
+any x/y/z float layout, organized or not; depth Images (16UC1 mm, 32FC1 m) with their CameraInfo;
+colour Images; the up vector from an Imu (gravity) through tf; ``T_base_cam`` from tf/tf_static.
 
 Errors a user can fix (missing file, wrong or missing topic, unknown encoding, truncated file)
 raise :class:`core.errors.WheelsimError` naming the file, topic or message and what was expected.
@@ -231,16 +223,13 @@ def imu_up(msg) -> np.ndarray:
 
 
 def transform_matrix(tr) -> np.ndarray:
-    """4x4 matrix of a ``geometry_msgs/Transform`` (translation + unit quaternion)."""
-    t, q = tr.translation, tr.rotation
-    x, y, z, w = float(q.x), float(q.y), float(q.z), float(q.w)
-    n = x * x + y * y + z * z + w * w
-    s = 2.0 / n if n > 0 else 0.0
+    """4x4 matrix of a ``geometry_msgs/Transform`` (translation + quaternion, normalised)."""
+    from scipy.spatial.transform import Rotation
+
+    q = tr.rotation
     T = np.eye(4)
-    T[:3, :3] = [[1 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)],
-                 [s * (x * y + z * w), 1 - s * (x * x + z * z), s * (y * z - x * w)],
-                 [s * (x * z - y * w), s * (y * z + x * w), 1 - s * (x * x + y * y)]]
-    T[:3, 3] = [t.x, t.y, t.z]
+    T[:3, :3] = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
+    T[:3, 3] = [tr.translation.x, tr.translation.y, tr.translation.z]
     return T
 
 

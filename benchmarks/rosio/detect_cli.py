@@ -53,6 +53,9 @@ def run_bag(args, params, up) -> int:
     if not args.topic:
         raise WheelsimError(f"{args.file}: a bag needs --topic (a PointCloud2 or depth Image topic); "
                             f"it has {', '.join(sorted(bag_topics(args.file))) or 'no topics'}")
+    if args.out and str(args.out).lower().endswith((".pcd", ".ply")):
+        raise WheelsimError(f"--out {args.out}: for a bag, --out names a results bag (.mcap, .bag or a ROS 2 "
+                            "directory); the costmap cloud goes into it as PointCloud2")
     if up is not None and args.imu_topic:
         raise WheelsimError("give either --up or --imu-topic, not both")
     bar = None

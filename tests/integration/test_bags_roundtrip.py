@@ -136,3 +136,8 @@ def test_cli_bag_errors_exit_2_with_one_line(bags, capsys, tmp_path):
     rc = cli_main(["detect-ramp", str(bags["mcap"]), "--topic", RGB_TOPIC, "--up", "0,-1,0"])
     err = capsys.readouterr().err
     assert rc == 2 and "colour image" in err
+    rc = cli_main(["detect-ramp", str(bags["mcap"]), "--topic", CLOUD_TOPIC, "--up", "0,-1,0", "--out",
+                   str(tmp_path / "c.pcd")])
+    assert rc == 2 and "results bag" in capsys.readouterr().err
+    rc = cli_main(["detect-ramp", str(bags["mcap"]), "--topic", CLOUD_TOPIC, "--up", "0,-1,0", "--imu-topic", IMU_TOPIC])
+    assert rc == 2 and "not both" in capsys.readouterr().err
