@@ -49,6 +49,18 @@ def message_json(r: RampStreamResult) -> dict:
             "n_cleared_points": int(len(res.cleared_points)), "detect_s": r.detect_s, "timings_s": res.timings_s}
 
 
+def obstacle_message_json(r) -> dict:
+    """The JSON line of one :class:`benchmarks.rosio.stream.ObstacleStreamResult` (for a bag mode of
+    ``detect-obstacles``): stamp, obstacles (base frame, metres), reason, timing."""
+    s = r.sample
+    if r.error:
+        return {"index": s.index, "stamp_ns": s.stamp_ns, "error": r.error}
+    m = r.measurement
+    return {"index": s.index, "stamp_ns": s.stamp_ns, "stamp_s": s.stamp_ns * 1e-9, "frame_id": s.frame_id,
+            "reason": m.reason, "n_obstacles": len(m.obstacles), "obstacles": [o.to_dict() for o in m.obstacles],
+            "n_floor": m.n_floor, "detect_s": r.detect_s}
+
+
 def run_bag(args, params, up) -> int:
     if not args.topic:
         raise WheelsimError(f"{args.file}: a bag needs --topic (a PointCloud2 or depth Image topic); "

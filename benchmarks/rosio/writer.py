@@ -57,6 +57,7 @@ class BagWriter:
         self.counts: dict[str, int] = {}
         self._conns: dict[str, object] = {}
         self._tmp: Path | None = None
+        self._w = None
         if self.path.exists():
             raise WheelsimError(f"{self.path}: exists already; choose a new output name (bags are never overwritten)")
         if not self.path.parent.is_dir():
@@ -89,6 +90,8 @@ class BagWriter:
 
     def write(self, topic: str, msg, stamp_ns: int) -> None:
         """Serialize ``msg`` onto ``topic`` at log time ``stamp_ns`` (nanoseconds)."""
+        if self._w is None:
+            raise WheelsimError(f"{self.path}: the bag is not open")
         mtype = msg.__msgtype__
         conn = self._conns.get(topic)
         if conn is None:
@@ -105,9 +108,12 @@ class BagWriter:
 
     def close(self, abort: bool = False) -> None:
         """Finish the bag (or, with ``abort``, remove the partial output)."""
+        if self._w is None:  # never opened
+            return
         try:
             self._w.close()
         finally:
+            self._w = None
             if self._tmp is not None:
                 if not abort:
                     shutil.move(str(self._tmp / "bag" / "bag.mcap"), str(self.path))

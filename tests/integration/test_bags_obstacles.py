@@ -56,6 +56,10 @@ def test_stream_obstacles_equals_the_pipeline_on_the_image(laser_frame, tmp_path
             assert da.keys() == db.keys()
             for k in da:
                 np.testing.assert_allclose(da[k], db[k], atol=1e-6, err_msg=k)
+    from benchmarks.rosio.detect_cli import obstacle_message_json
+
+    line = obstacle_message_json(got[0])
+    assert line["n_obstacles"] == len(direct.obstacles) and line["stamp_ns"] == 1_000_000_000
     out = tmp_path / ("res_" + name)
     with ResultWriter(out) as rw:
         for r in got:
