@@ -68,3 +68,17 @@ def test_bag_sink_writes_one_bag_per_run_with_detections(scenario, tmp_path):
     assert path.is_file() and path.name == f"{SID}__k1.mcap"
     t = bag_topics(path)
     assert t["/wheelsim/ramps"].count == 2 and t[CLOUD_TOPIC].count == 2
+
+
+def test_export_bag_from_a_run_directory_uses_its_seed_and_scale(tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "manifest.json").write_text(json.dumps({"run_seed": 3, "frames_scale": 0.1,
+                                                   "scenarios": [SID, "t1_r01_indoor_asc_0_0.0"]}))
+    rc = cli_main(["export-bag", str(run), str(tmp_path / "a.mcap")])
+    assert rc == 2 and "pick one with --scenario" in capsys.readouterr().err
+    rc = cli_main(["export-bag", str(run), str(tmp_path / "a.mcap"), "--scenario", SID])
+    info = json.loads(capsys.readouterr().out)
+    # Table I row 3 has 15 frames: 15 x 0.1 rounds to 2 (the sweep's minimum of 2 frames)
+    assert rc == 0 and info["run_seed"] == 3 and info["frames"] == 2 and info["scenario"] == SID
+    assert bag_topics(tmp_path / "a.mcap")[DEPTH_TOPIC].count == 2
