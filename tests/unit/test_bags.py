@@ -260,3 +260,20 @@ def test_quaternion_of_round_trips():
     x, y, z, w = M.quaternion_of(R)
     assert w >= 0 and math.isclose(x * x + y * y + z * z + w * w, 1.0)
     np.testing.assert_allclose(Rotation.from_quat([x, y, z, w]).as_matrix(), R, atol=1e-12)
+
+
+def test_cli_reports_and_skips_a_bad_message(tmp_path, capsys):
+    import json
+
+    from benchmarks.cli import main as cli_main
+
+    _small_bag(tmp_path / "b.bag", bad_middle=True)
+    rc = cli_main(["detect-ramp", str(tmp_path / "b.bag"), "--topic", "/cam/points", "--imu-topic", "/imu",
+                   "--no-progress"])
+    cap = capsys.readouterr()
+    lines = [json.loads(x) for x in cap.out.splitlines()]
+    assert rc == 0 and len(lines) == 5
+    assert "error" in lines[2] and "does not deserialize" in lines[2]["error"]
+    assert all("verdict" in x for x in lines[:2] + lines[3:4])
+    assert lines[-1]["summary"]["messages"] == 4 and lines[-1]["summary"]["skipped"] == 1
+    assert "skipped message 2 of /cam/points" in cap.err
