@@ -29,7 +29,7 @@ from core.errors import WheelsimError
 
 def register(sub) -> None:
     p = sub.add_parser("detect-ramp", help="detect ramps in a PCD/PLY cloud or a depth PNG and print JSON",
-                       description=__doc__.split("\n\n")[1] if __doc__ else None)
+                       description=" ".join(__doc__.split("\n\n")[1:3]) if __doc__ else None)
     p.add_argument("file", help="FILE.pcd, FILE.ply, DEPTH.png, or a bag (.bag, .mcap, .db3, ROS 2 bag directory)")
     p.add_argument("--up", help="up direction x,y,z in the file's frame (e.g. 0,-1,0 for a level optical frame)")
     p.add_argument("--intrinsics", help="camera YAML (ROS CameraInfo fields width, height, K); needed for PNGs")
