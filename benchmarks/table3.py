@@ -3,7 +3,7 @@
 What is run (``run_table3``), for the small mecanum robot and the wheelchair (their MJCF rigs):
 
 1. **Calibration** of each laser plane from images of flat boards at several known poses
-   (perception.laser_geometry.calibrate_laser_plane, Zhou & Zhang style), and of the paper's
+   (perception.laser.calibrate_laser_plane, Zhou & Zhang style), and of the paper's
    linear model (floor reference row + T_max/t_m). Every measurement below uses the *calibrated*
    plane, never the plane copied from the model; the calibration's own error against the true
    plane is reported.

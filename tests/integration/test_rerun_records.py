@@ -275,9 +275,9 @@ def test_laser_results_are_logged(tmp_path):
     """The typed laser results of sim/laser*.py and perception/laser_*.py, logged by log_laser."""
     laser = pytest.importorskip("sim.laser")
     laser_scene = pytest.importorskip("sim.laser_scene")
-    from perception.laser_geometry import LaserPoints
-    from perception.laser_measure import Obstacle, ObstacleMeasurement, StairMeasurement, StairStep
-    from perception.laser_stripe import StripeProfile
+    from perception.laser import LaserPoints
+    from perception.laser import Obstacle, ObstacleMeasurement, StairMeasurement, StairStep
+    from perception.laser import StripeProfile
     from sim.props import ObstacleTruth, StairTruth
 
     intr = CameraIntrinsics.from_fovy(W, H, math.radians(50))
