@@ -23,18 +23,38 @@ import math
 from pathlib import Path
 from typing import Annotated, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from core.errors import WheelsimError
+from core.io_readers import load_yaml
 
 Conditions = Literal["indoor", "outdoor_evening", "outdoor_noon", "snow_noon"]
 Lighting = Literal["bright_indoor", "dark_indoor", "outdoor_day", "outdoor_evening"]
-Colour = Annotated[tuple[float, float, float], Field(description="RGB in 0..1")]
+_Unit = Annotated[float, Field(ge=0.0, le=1.0)]
+Colour = Annotated[tuple[_Unit, _Unit, _Unit], Field(description="RGB in 0..1")]
+_Size = Annotated[float, Field(gt=0.0, le=50.0)]
+_Speed = Annotated[float, Field(ge=-5.0, le=5.0)]
+_Yaw = Annotated[float, Field(ge=-360.0, le=360.0)]
+_Coord = Annotated[float, Field(ge=-100.0, le=100.0)]
+
+
+def _has_bool(v) -> bool:
+    return isinstance(v, bool) or (isinstance(v, (list, tuple)) and any(_has_bool(x) for x in v))
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # allow_inf_nan=False: NaN and +-inf are rejected in every float field (YAML .nan, .inf).
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_bool_numbers(cls, data):
+        """YAML ``true`` is not the number 1: a bool in a numeric field (``seed: true``) is rejected."""
+        if isinstance(data, dict):
+            for name, f in cls.model_fields.items():
+                if name in data and f.annotation is not bool and _has_bool(data[name]):
+                    raise ValueError(f"field '{name}': expected a number, got a boolean ({data[name]!r})")
+        return data
 
 
 class RampSpec(_Model):
@@ -95,20 +115,20 @@ class StairsSpec(_Model):
     width_m: float = Field(1.2, gt=0.2, le=10.0)
     direction: Literal["ascending", "descending"] = "ascending"
     colour: Colour = (0.55, 0.5, 0.45)
-    yaw_deg: float = 0.0
+    yaw_deg: _Yaw = 0.0
 
 
 class ObstacleSpec(_Model):
     """An obstacle placed on the floor. ``x_m``/``y_m`` are world coordinates of its centre."""
 
     kind: Literal["box", "shoe", "human", "u_block", "t_block", "two_wheel_robot", "wall", "sloped_wall"]
-    x_m: float
-    y_m: float
-    yaw_deg: float = 0.0
-    size_m: tuple[float, float, float] = Field((0.4, 0.3, 0.3), description="length, width, height")
+    x_m: _Coord
+    y_m: _Coord
+    yaw_deg: _Yaw = 0.0
+    size_m: tuple[_Size, _Size, _Size] = Field((0.4, 0.3, 0.3), description="length, width, height (0-50 m)")
     colour: Colour = (0.6, 0.45, 0.3)
     lean_deg: float = Field(0.0, ge=-80, le=80, description="sloped_wall only: tilt from vertical")
-    velocity_mps: tuple[float, float] = Field((0.0, 0.0), description="two_wheel_robot only: world (vx, vy)")
+    velocity_mps: tuple[_Speed, _Speed] = Field((0.0, 0.0), description="two_wheel_robot only: world (vx, vy)")
 
 
 class StructureSpec(_Model):
@@ -191,7 +211,7 @@ class Scenario(_Model):
 
 
 class Catalogue(_Model):
-    scenarios: tuple[Scenario, ...]
+    scenarios: tuple[Scenario, ...] = Field(min_length=1)
     geometries: dict = Field(default_factory=dict, description="YAML anchors reused by the scenarios")
 
     @model_validator(mode="after")
@@ -206,9 +226,14 @@ class Catalogue(_Model):
 
 def _format_validation(exc: ValidationError, source: str) -> str:
     parts = []
-    for err in exc.errors():
+    errors = exc.errors()
+    for err in errors[:5]:
         loc = ".".join(str(x) for x in err["loc"]) or "(top level)"
-        parts.append(f"{source}: field '{loc}': {err['msg']} (got {err.get('input')!r})")
+        got = repr(err.get("input"))
+        got = got if len(got) <= 80 else got[:77] + "..."  # never print a whole (expanded) document
+        parts.append(f"{source}: field '{loc}': {err['msg']} (got {got})")
+    if len(errors) > 5:
+        parts.append(f"... and {len(errors) - 5} more")
     return "; ".join(parts)
 
 
@@ -233,14 +258,9 @@ def catalogue_path(name: str) -> Path:
 def load_catalogue(path: str | Path) -> tuple[Scenario, ...]:
     """Load a YAML catalogue ``{scenarios: [...]}``; errors name the file and the field."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise WheelsimError(f"{path}: cannot read scenario catalogue ({exc.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise WheelsimError(f"{path}: not valid YAML: {exc}") from None
+    if not path.is_file():
+        raise WheelsimError(f"{path}: cannot read scenario catalogue (no such file)")
+    data = load_yaml(path)
     if not isinstance(data, dict) or "scenarios" not in data:
         raise WheelsimError(f"{path}: expected a mapping with a top-level 'scenarios' list")
     try:

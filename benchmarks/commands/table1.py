@@ -54,22 +54,64 @@ def parse_overrides(items: list[str]) -> tuple[tuple[str, object], ...]:
     return tuple(out)
 
 
+MAX_FRAMES_SCALE = 20.0  # 20x the paper's counts: 9000 Table I frames
+MAX_FRAMES = 100_000  # frames in one sweep
+
+
+def validate_sweep_args(args, scenarios=None) -> None:
+    """Argument checks of the sweep commands, before any work: WheelsimError (exit 2) naming the
+    option and what was expected. With ``scenarios``, also duplicate ids and the total frame count."""
+    import math
+    import os
+    import tempfile
+
+    scale = getattr(args, "frames_scale", None)
+    if scale is not None and not (math.isfinite(scale) and 0 < scale <= MAX_FRAMES_SCALE):
+        raise WheelsimError(f"--frames-scale: expected a number in (0, {MAX_FRAMES_SCALE:g}], got {scale}")
+    if not 0 <= args.seed < 2**63:
+        raise WheelsimError(f"--seed: expected a whole number in [0, 2^63), got {args.seed}")
+    if args.workers is not None and not 1 <= args.workers <= 1024:
+        raise WheelsimError(f"--workers: expected 1..1024 worker processes, got {args.workers}")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise WheelsimError(f"--out {out}: exists and is not a directory; expected a run directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write_probe_", dir=out)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise WheelsimError(f"--out {out}: cannot write there ({exc.strerror or exc}); expected a writable directory") from None
+    if scenarios is not None:
+        seen: dict[str, int] = {}
+        for s in scenarios:
+            seen[s.id] = seen.get(s.id, 0) + 1
+        dup = sorted(k for k, n in seen.items() if n > 1)
+        if dup:
+            raise WheelsimError(f"--catalogue: scenario id(s) {', '.join(dup[:5])} appear more than once (the same "
+                                "catalogue twice?); each scenario must be run once")
+
+
 def config_from_args(args):
     import os
 
     from benchmarks.sweep import SweepConfig
     from scenarios.model import catalogue_path, load_catalogue
 
+    validate_sweep_args(args)
     scale = args.frames_scale if args.frames_scale is not None else (1.0 if args.full else QUICK_SCALE)
-    if scale <= 0:
-        raise WheelsimError(f"--frames-scale: expected a positive number, got {scale}")
     cats = args.catalogue or ["table1", "negatives"]
     scenarios = tuple(s for c in cats for s in load_catalogue(catalogue_path(c)))
+    validate_sweep_args(args, scenarios)
     workers = args.workers or os.cpu_count() or 1
     rerun_dir = str(Path(args.out) / "rerun") if getattr(args, "rerun", None) else None
-    return SweepConfig(scenarios=scenarios, run_seed=args.seed, frames_scale=scale, detector=args.detector,
-                       overrides=parse_overrides(args.set), workers=workers, rerun_dir=rerun_dir,
-                       rerun_only_failures=getattr(args, "rerun_only", "all") == "failures")
+    cfg = SweepConfig(scenarios=scenarios, run_seed=args.seed, frames_scale=scale, detector=args.detector,
+                      overrides=parse_overrides(args.set), workers=workers, rerun_dir=rerun_dir,
+                      rerun_only_failures=getattr(args, "rerun_only", "all") == "failures")
+    total = sum(cfg.frames_for(s) for s in scenarios)
+    if total > MAX_FRAMES:
+        raise WheelsimError(f"--frames-scale {scale:g}: {total} frames; expected at most {MAX_FRAMES} in one sweep")
+    return cfg
 
 
 def run(args) -> int:

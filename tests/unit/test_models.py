@@ -102,7 +102,10 @@ def test_options_and_names(name):
     assert base.parentid[0] == 0
     root = m.joint("root")
     assert root.type[0] == mujoco.mjtJoint.mjJNT_FREE and root.bodyid[0] == base.id
-    assert m.key("home").id >= 0
+    home = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home")  # -1 when absent (m.key() would raise instead)
+    assert home != -1
+    assert m.key_qpos[home].shape == (m.nq,) and np.all(np.isfinite(m.key_qpos[home]))
+    assert np.linalg.norm(m.key_qpos[home][3:7]) == pytest.approx(1.0)  # the free base quaternion is a rotation
     for cam in ("laser_cam",) + (("rgbd",) if name == "wheelchair" else ()):
         assert m.camera(cam).bodyid[0] == base.id
     for site in ("laser_emitter", "stair_laser_emitter"):
