@@ -358,11 +358,19 @@ class Check:
     note: str = ""
 
 
-def compare(base: Run, cand: Run, rules: GateRules = GateRules()) -> tuple[Plan, list[Check], list[str]]:
-    """The power plan, the checks and the notes of a comparison (WheelsimError: unusable inputs)."""
+def compare(base: Run, cand: Run, rules: GateRules = GateRules(),
+            allow_underpowered: bool = False) -> tuple[Plan, list[Check], list[str]]:
+    """The power plan, the checks and the notes of a comparison (WheelsimError: unusable inputs).
+
+    ``allow_underpowered`` (smoke tests on small runs): rows no powered unit speaks for are listed
+    as NOT JUDGED in the notes instead of refusing; the powered units are still tested."""
     notes = check_comparable(base, cand)
     plan = plan_tests(base.frames, rules)
-    if plan.uncovered:
+    if plan.uncovered and allow_underpowered:
+        notes.append(f"WARNING: {len(plan.uncovered)} row(s) NOT JUDGED (the baseline cannot detect a "
+                     f"{100 * rules.min_detectable_drop:.0f}-point drop there, nor in their pools): "
+                     + ", ".join(plan.uncovered[:8]) + (" ..." if len(plan.uncovered) > 8 else ""))
+    elif plan.uncovered:
         need = int(math.ceil(losses_to_fire(plan.level) / rules.min_detectable_drop))
         raise WheelsimError(
             f"gate: the baseline cannot detect a {100 * rules.min_detectable_drop:.0f}-point TP drop in "

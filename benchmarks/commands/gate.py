@@ -44,6 +44,9 @@ def register(sub) -> None:
                    help="TP-rate drop (fraction) every row (or its pool) must be able to detect (default 0.20)")
     p.add_argument("--speed-tol", type=_nonneg, default=0.25,
                    help="allowed rise of the detector/reference time ratio (default 0.25 = 25%%)")
+    p.add_argument("--allow-underpowered", action="store_true",
+                   help="smoke tests on small runs: list rows the baseline cannot judge as NOT JUDGED instead of "
+                        "refusing (exit 2); the powered units are still tested")
     p.add_argument("--all", action="store_true", help="print every unit, not only those that changed")
     p.set_defaults(func=run)
 
@@ -68,7 +71,7 @@ def run(args) -> int:
     rules = GateRules(alpha=args.alpha, min_detectable_drop=args.min_detectable_drop, speed_tol=args.speed_tol)
     base = load_baseline(Path(args.baseline))
     cand = load_run(Path(args.candidate))
-    plan, checks, notes = compare(base, cand, rules)
+    plan, checks, notes = compare(base, cand, rules, allow_underpowered=args.allow_underpowered)
     for n in notes:
         print(n)
     print(format_plan(plan, rules, only_uncovered=not args.all))
@@ -78,5 +81,6 @@ def run(args) -> int:
     if bad:
         print(f"GATE FAILED: {len(bad)} regression(s): " + "; ".join(f"{c.scope} {c.metric}" for c in bad))
         return 1
-    print(f"gate passed: no regression ({len(plan.tested())} unit(s) tested at level {plan.level:.4g})")
+    judged = f"; {len(plan.uncovered)} row(s) NOT JUDGED" if plan.uncovered else ""
+    print(f"gate passed: no regression ({len(plan.tested())} unit(s) tested at level {plan.level:.4g}{judged})")
     return 0

@@ -117,13 +117,15 @@ def test_gate_fails_a_degraded_detector_and_passes_the_same_one(tmp_path):
     assert main(common + ["--out", str(tmp_path / "base")]) == 0
     base = tmp_path / "baseline.json"
     assert main(["gate", "--baseline", str(base), "--candidate", str(tmp_path / "base"), "--write-baseline"]) == 0
-    assert main(["gate", "--baseline", str(base), "--candidate", str(tmp_path / "base")]) == 0
+    small = ["--allow-underpowered"]  # quick counts: 3-6 frames per row cannot judge every row (see the power check)
+    assert main(["gate", "--baseline", str(base), "--candidate", str(tmp_path / "base")]) == 2
+    assert main(["gate", "--baseline", str(base), "--candidate", str(tmp_path / "base"), *small]) == 0
     # Tenfold smaller inlier thresholds: the plane distance and the normal offset of RANSAC inliers.
     d = RampParams.default()
     degraded = [f"dist_thr_m={d.dist_thr_m / 10}", f"dist_thr_r2={d.dist_thr_r2 / 10}",
                 f"plane_offset_rad={d.plane_offset_rad / 10}"]
     assert main(common + ["--out", str(tmp_path / "degraded")] + [x for kv in degraded for x in ("--set", kv)]) == 0
-    assert main(["gate", "--baseline", str(base), "--candidate", str(tmp_path / "degraded")]) == 1
+    assert main(["gate", "--baseline", str(base), "--candidate", str(tmp_path / "degraded"), *small]) == 1
 
 
 def test_cli_errors_exit_2(tmp_path, capsys):

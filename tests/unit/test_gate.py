@@ -194,3 +194,13 @@ def test_plan_pools_rows_and_tests_powered_rows(tmp_path):
     _, checks, _ = compare(big, load_run(_write_run(tmp_path / "c", df)), GateRules())
     regressed = {c.scope for c in checks if c.regressed and c.metric == "tp_rate"}
     assert "row b_row1" in regressed and not {"row a_row0", "row a_row1", "row b_row0"} & regressed
+
+
+def test_allow_underpowered_tests_what_it_can_and_says_what_it_cannot(tmp_path, capsys):
+    run = _write_run(tmp_path / "b", _records(frames=5))
+    write_baseline(run, tmp_path / "b.json")
+    assert _gate(tmp_path / "b.json", run) == 2
+    capsys.readouterr()
+    assert _gate(tmp_path / "b.json", run, "--allow-underpowered") == 0
+    out = capsys.readouterr().out
+    assert "NOT JUDGED" in out and "a_row0" in out
