@@ -297,7 +297,9 @@ def plan_tests(base: pd.DataFrame, rules: GateRules) -> Plan:
     """Which units to test so every row is judged by a unit that can detect ``min_detectable_drop``."""
     ok = base[~base["error"]]
     groups = [("overall", "overall", ok)]
-    groups += [("pool", str(k), g) for k, g in ok.groupby("pool_key", sort=True)]
+    single_pool = ok["pool_key"].nunique() == 1  # one pool is the overall set: test it once, as "overall"
+    if not single_pool:
+        groups += [("pool", str(k), g) for k, g in ok.groupby("pool_key", sort=True)]
     groups += [("row", str(k), g) for k, g in ok.groupby("row_key", sort=True)]
     nk = [(lv, key, len(g), int(g["success"].sum())) for lv, key, g in groups]
     drop = rules.min_detectable_drop
@@ -322,7 +324,7 @@ def plan_tests(base: pd.DataFrame, rules: GateRules) -> Plan:
     for u in units:
         if u.level != "row":
             continue
-        pool = by.get(("pool", pool_of_row.get(u.key, "")))
+        pool = by.get(("overall", "overall")) if single_pool else by.get(("pool", pool_of_row.get(u.key, "")))
         powered_pool = pool is not None and pool.tested and not pool.vacuous and pool.detectable <= drop + 1e-12
         powered_row = u.tested and u.detectable <= drop + 1e-12
         if not (u.vacuous or powered_row or powered_pool):

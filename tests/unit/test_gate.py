@@ -204,3 +204,20 @@ def test_allow_underpowered_tests_what_it_can_and_says_what_it_cannot(tmp_path, 
     assert _gate(tmp_path / "b.json", run, "--allow-underpowered") == 0
     out = capsys.readouterr().out
     assert "NOT JUDGED" in out and "a_row0" in out
+
+
+def test_pools_from_table1_columns_and_a_single_pool(tmp_path):
+    from benchmarks.gate import frame_table
+
+    rec = pd.DataFrame({"scenario_id": ["a", "b", "c", "d"], "frame_index": [0] * 4, "outcome": ["tp"] * 4,
+                        "success": [True] * 4, "structure": ["ramp", "van", "ramp", "flat"],
+                        "direction": ["descending", "ascending", "ascending", ""],
+                        "condition": ["indoor", "outdoor_evening", "outdoor_noon", "indoor"],
+                        "expect_ramp": [True, True, True, False], "table_row": [7, 19, 10, -1]})
+    assert frame_table(rec, "t")["pool_key"].tolist() == ["ramp_indoor_descending", "van", "ramp_outdoor_ascending",
+                                                          "negatives"]
+    # table3-style records (no pool information): rows pool into the overall set, tested once
+    df = _records(frames=20).drop(columns=["pool_key"])
+    plan = plan_tests(load_run(_write_run(tmp_path / "t3", df)).frames, GateRules())
+    assert [u.level for u in plan.units].count("pool") == 0 and not plan.uncovered
+    assert [(u.level, u.tested) for u in plan.units if u.level == "overall"] == [("overall", True)]
