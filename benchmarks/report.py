@@ -324,16 +324,22 @@ def manifest(cfg, df: pd.DataFrame, timing: dict) -> dict:
 
 
 def speed_figures(df: pd.DataFrame) -> dict:
-    """Median detector time per frame beside a fixed reference workload timed now, on the same
-    machine under the same load (the speed gate compares the ratio, benchmarks/gate.py)."""
+    """Median detector time per frame beside a fixed reference workload on the same machine under
+    the same load (the speed gate compares the ratio, benchmarks/gate.py).
+
+    The reference is the median of a ``t_reference_s`` timing column when the runner records one
+    (timed in each worker beside the frames: the better measure), else it is timed here, after the
+    sweep (``reference_source`` says which). Rows loaded from a cache keep the timings of the run
+    that computed them."""
     from benchmarks.eval.speed import reference_seconds
 
     t = pd.to_numeric(df["t_detect_s"], errors="coerce").dropna() if "t_detect_s" in df else pd.Series(dtype=float)
     if t.empty:
-        return {"detect_median_s": None, "reference_s": None, "ratio": None}
-    ref = reference_seconds()
+        return {"detect_median_s": None, "reference_s": None, "ratio": None, "reference_source": None}
+    r = pd.to_numeric(df["t_reference_s"], errors="coerce").dropna() if "t_reference_s" in df else pd.Series(dtype=float)
+    ref, src = (float(r.median()), "runner") if len(r) and r.median() > 0 else (reference_seconds(), "report")
     med = float(t.median())
-    return {"detect_median_s": med, "reference_s": ref, "ratio": med / ref}
+    return {"detect_median_s": med, "reference_s": ref, "ratio": med / ref, "reference_source": src}
 
 
 def write_report(out: Path, cfg, df: pd.DataFrame, timing: dict) -> dict[str, Path]:
