@@ -134,8 +134,9 @@ def frame_table(records: pd.DataFrame, source: str, experiment: str = "table1") 
     else:
         df["success"] = df["outcome"].isin(["tp", "tp+fp"])
     df["fp"] = df["outcome"].isin(["fp", "tp+fp"])
-    df["row_key"] = (records["row_key"].astype(str) if "row_key" in records.columns and records["row_key"].notna().all()
-                     else df["scenario_id"])
+    # row_key: the Table I row (error rows may lack it: their scenario id stands in)
+    df["row_key"] = (records["row_key"].where(records["row_key"].notna(), records["scenario_id"]).astype(str)
+                     if "row_key" in records.columns else df["scenario_id"])
     df["pool_key"] = _pool_of(records).values
     if experiment == "table3":
         if "abs_error_m" not in records.columns:

@@ -221,3 +221,14 @@ def test_pools_from_table1_columns_and_a_single_pool(tmp_path):
     plan = plan_tests(load_run(_write_run(tmp_path / "t3", df)).frames, GateRules())
     assert [u.level for u in plan.units].count("pool") == 0 and not plan.uncovered
     assert [(u.level, u.tested) for u in plan.units if u.level == "overall"] == [("overall", True)]
+
+
+def test_speed_figures_ratio():
+    from benchmarks.report import speed_figures
+
+    df = pd.DataFrame({"t_detect_s": [0.1, 0.2, 0.3], "t_reference_s": [0.05, 0.05, 0.5]})
+    s = speed_figures(df)
+    assert (s["ratio"], s["reference_source"]) == (pytest.approx(0.2 / 0.05), "runner")
+    s = speed_figures(df.drop(columns=["t_reference_s"]))
+    assert s["reference_source"] == "report" and 0 < s["reference_s"] < 10 and s["ratio"] == pytest.approx(0.2 / s["reference_s"])
+    assert speed_figures(pd.DataFrame({"outcome": ["error"]}))["ratio"] is None
