@@ -246,6 +246,8 @@ def check_comparable(base: Run, cand: Run) -> list[str]:
         raise WheelsimError(f"gate: baseline is a {base.experiment} run, candidate a {cand.experiment} run")
     for k in SAME_CONFIG[1:]:
         b, c = base.config.get(k), cand.config.get(k)
+        if k == "scenarios" and isinstance(b, list) and isinstance(c, list) and sorted(map(str, b)) == sorted(map(str, c)):
+            continue  # the same set in another order is the same set of frames
         if b is None:
             notes.append(f"note: the baseline records no {k}; not checked")
         elif b != c:
