@@ -232,3 +232,8 @@ def test_speed_figures_ratio():
     s = speed_figures(df.drop(columns=["t_reference_s"]))
     assert s["reference_source"] == "report" and 0 < s["reference_s"] < 10 and s["ratio"] == pytest.approx(0.2 / s["reference_s"])
     assert speed_figures(pd.DataFrame({"outcome": ["error"]}))["ratio"] is None
+
+
+def test_same_scenarios_in_another_order_are_comparable(base, tmp_path):
+    order = sorted(_records()["scenario_id"].unique(), reverse=True)
+    assert _gate(base, _write_run(tmp_path / "c", _records(), scenarios=order)) == 0
