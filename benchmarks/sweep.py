@@ -22,6 +22,7 @@ import time
 import numpy as np
 import pandas as pd
 
+from benchmarks.eval.speed import reference_seconds
 from benchmarks.runner import SetupFailure, error_rows, run
 from benchmarks.scoring import ScoringRules, evaluate_frame
 from benchmarks.sinks import FrameRecord
@@ -30,7 +31,7 @@ from scenarios.model import Scenario
 
 FRAME_RATE_HZ = 30.0
 #: Wall-clock columns: kept out of records.parquet (which must be identical across runs).
-TIMING_COLUMNS = ("t_render_s", "t_noise_s", "t_detect_s", "t_score_s")
+TIMING_COLUMNS = ("t_render_s", "t_noise_s", "t_detect_s", "t_score_s", "t_reference_s")
 
 
 @dataclass(frozen=True)
@@ -114,6 +115,7 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False, sinks
             noise = DepthNoise(intr, params_for_condition(s.condition), noise_bank_seed(cfg.run_seed, s.id))
         renderer = Renderer(scene.model, intr.width, intr.height)
         model_hash = scene.model_hash()
+        t_reference = reference_seconds(repeats=3)  # the speed gate's yardstick, timed beside the frames
     except Exception as exc:
         raise SetupFailure(f"{s.id}: {type(exc).__name__}: {exc}") from exc
     opened = []
@@ -153,7 +155,7 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False, sinks
                     "reason": result.reason or "", "range_m": near_range,
                     "valid_depth_frac": float(np.isfinite(depth).mean()),
                     "t_render_s": t1 - t0, "t_noise_s": t2 - t1, "t_detect_s": t3 - t2, "t_score_s": t4 - t3,
-                    "error": "",
+                    "t_reference_s": t_reference, "error": "",
                 })
                 if keep_frames:
                     kept.append((frame, result, truth, vis))

@@ -494,7 +494,8 @@ class Table3Experiment:
                 "lighting": LIGHTING, "tol_m": SUCCESS_TOL_M}
 
     def task_columns(self, t: LaserTask) -> dict:
-        return {"row_key": t.row, "kind": t.kind, "task_robot": t.robot}
+        # The gate tests each row; rows too small to test alone are pooled per robot.
+        return {"row_key": f"{t.robot}:{t.row}", "pool_key": t.robot, "kind": t.kind, "task_robot": t.robot}
 
     def run_task(self, t: LaserTask, sinks=(), key: str = "") -> list[dict]:
         try:

@@ -188,7 +188,12 @@ def write_table3_report(out: Path, df: pd.DataFrame, seed: int, args_text: str, 
     df[["scenario_id", "frame_index", *timing_cols]].to_parquet(files["timings"], index=False)
     files["markdown"].write_text(render_markdown(summary, args_text))
     plot_errors(df[df["outcome"] != "error"] if "outcome" in df else df, files["plot"])
-    manifest = {"experiment": "table3", "run_seed": seed, "tasks": [t.model_dump(mode="json") for t in tasks],
+    from benchmarks.table3 import SUCCESS_TOL_M
+
+    manifest = {"experiment": "table3", "run_seed": seed, "frames_scale": None,
+                "scenarios": [t.id for t in tasks], "tasks": [t.model_dump(mode="json") for t in tasks],
+                "scoring_rules": {"success": "exact |error| <= tol (obstacles); flight recognised (stairs)",
+                                  "tol_m": SUCCESS_TOL_M},
                 "wall_s": wall_s, "frames": int(len(df)), "summary": summary, "command": f"wheelsim table3 {args_text}"}
     try:
         import mujoco

@@ -59,3 +59,12 @@ def test_table3_runs_resumes_and_gives_gate_columns(tmp_path, capsys):
     assert man["experiment"] == "table3" and len(man["tasks"]) == 3
     assert main(args[:-1] + ["2", "--out", str(tmp_path / "b")]) == 0
     pd.testing.assert_frame_equal(df, pd.read_parquet(tmp_path / "b" / "records.parquet"))
+    # wheelsim gate accepts a Table 3 run: a baseline from run a, run b (2 workers) judged against it.
+    base = tmp_path / "t3_baseline.json"
+    assert main(["gate", "--write-baseline", str(tmp_path / "a"), str(base)]) == 0
+    assert json.loads(base.read_text())["experiment"] == "table3"
+    assert main(["gate", "--baseline", str(base), "--candidate", str(tmp_path / "b"), "--allow-underpowered"]) == 0
+    # A candidate with frames removed is not comparable (exit 2), never a pass.
+    rec = pd.read_parquet(tmp_path / "b" / "records.parquet")
+    rec.iloc[:-1].to_parquet(tmp_path / "b" / "records.parquet", index=False)
+    assert main(["gate", "--baseline", str(base), "--candidate", str(tmp_path / "b"), "--allow-underpowered"]) == 2
