@@ -238,9 +238,10 @@ class DepthSample:
             stages judge this, never the corrupted depth.
         depth: (H, W) float32 depth so far; 0 (at or below ``NO_RETURN_M``) = no return, NaN once
             ``final``.
-        invalid: (H, W) bool pixels marked "no return" and not yet applied to ``depth``, or None.
-        invalid_half: (ceil(H/2), ceil(W/2)) uint8 0/1 marks on the 2x grid of ``clean`` (upsampled
-            when applied), or None.
+        invalid: (H, W) bool masks of pixels marked "no return" and not yet applied to ``depth``
+            (a tuple: they are OR-ed once, when applied).
+        invalid_half: (ceil(H/2), ceil(W/2)) uint8 0/1 masks on the 2x grid of ``clean``, not yet
+            applied (upsampled once, when applied).
         rgb: (H, W, 3) uint8 registered RGB render, or None.
         zh: (ceil(H/2), ceil(W/2)) float32 ``clean`` on the 2x grid (every other pixel).
         zs: ``clean`` on the 4x grid (pixels 2, 6, 10, ...), where sigma varies smoothly.
@@ -251,8 +252,8 @@ class DepthSample:
     bank: NoiseBank
     clean: np.ndarray
     depth: np.ndarray
-    invalid: np.ndarray | None
-    invalid_half: np.ndarray | None
+    invalid: tuple[np.ndarray, ...]
+    invalid_half: tuple[np.ndarray, ...]
     rgb: np.ndarray | None
     zh: np.ndarray
     zs: np.ndarray
@@ -265,34 +266,51 @@ class DepthSample:
         z0 = np.fmax(np.asarray(depth, dtype=np.float32), np.float32(0.0))  # NaN -> 0 (no surface)
         zh = np.ascontiguousarray(z0[::2, ::2])
         k = 4
-        return cls(bank, z0, z0, None, None, rgb, zh, z0[k // 2::k, k // 2::k],
+        return cls(bank, z0, z0, (), (), rgb, zh, z0[k // 2::k, k // 2::k],
                    incidence_angle_small(z0, bank.intr, k))
+
+    def evolve(self, **changes) -> "DepthSample":
+        """A copy with some fields changed (``dataclasses.replace`` without its per-call field
+        processing, a tenth of the cost: it runs nine times a frame)."""
+        new = object.__new__(DepthSample)
+        new.__dict__.update(self.__dict__)
+        new.__dict__.update(changes)
+        return new
 
     def drop(self, mask: np.ndarray) -> "DepthSample":
         """A copy with the (H, W) bool ``mask`` marked "no return" too."""
-        return replace(self, invalid=mask if self.invalid is None else self.invalid | mask)
+        return self.evolve(invalid=self.invalid + (mask,))
 
     def drop_half(self, mask: np.ndarray) -> "DepthSample":
         """A copy with the 2x-grid uint8 0/1 ``mask`` marked "no return" too."""
-        half = mask if self.invalid_half is None else cv2.bitwise_or(self.invalid_half, mask)
-        return replace(self, invalid_half=half)
+        return self.evolve(invalid_half=self.invalid_half + (mask,))
 
     def settled(self) -> np.ndarray:
         """``depth`` with the pending marks applied (set to 0); ``depth`` itself when none are."""
-        mask = self.invalid
-        if self.invalid_half is not None:
+        if not self.invalid and not self.invalid_half:
+            return self.depth
+        # One new mask, OR-ed in place (the sample's own masks are never written).
+        masks = list(self.invalid)
+        if self.invalid_half:
+            half = self.invalid_half[0]
+            if len(self.invalid_half) > 1:
+                half = cv2.bitwise_or(half, self.invalid_half[1])
+                for h in self.invalid_half[2:]:
+                    half |= h
             H, W = self.depth.shape
-            up = cv2.resize(self.invalid_half, (W, H), interpolation=cv2.INTER_NEAREST).view(bool)
-            mask = up if mask is None else mask | up
-        return self.depth if mask is None else self.depth * ~mask
+            masks.append(cv2.resize(half, (W, H), interpolation=cv2.INTER_NEAREST).view(bool))
+        mask = masks[0] if len(masks) == 1 else np.bitwise_or(masks[0], masks[1])
+        for m in masks[2:]:
+            mask |= m
+        return self.depth * ~mask
 
     def with_depth(self, depth: np.ndarray, final: bool = False) -> "DepthSample":
         """A copy with new depth values (the pending marks are then applied: cleared)."""
-        return replace(self, depth=depth, invalid=None, invalid_half=None, final=final)
+        return self.evolve(depth=depth, invalid=(), invalid_half=(), final=final)
 
     def output(self) -> np.ndarray:
         """The sensor's output: (H, W) float32, NaN where there is no return."""
-        if self.final and self.invalid is None and self.invalid_half is None:
+        if self.final and not self.invalid and not self.invalid_half:
             return self.depth
         z = self.settled()
         z = z.copy() if z is self.clean else z

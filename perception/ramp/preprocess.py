@@ -40,10 +40,15 @@ from perception.ramp.params import RampParams
 MIN_POINTS = 30  # fewer usable downsampled points than this: "too_few_points"
 
 
-
 @dataclass
 class Prepared:
-    """Pre-processed cloud as flat arrays of length M (M = h * w for grids)."""
+    """Pre-processed cloud as flat arrays of length M (M = h * w for grids), in the input's frame.
+
+    :func:`prepare` fills the points (``P3``, ``valid``, ``rng``, ``shape``, ``src``, ``rays`` or
+    ``cloud64``); :func:`perception.ramp.normals.estimate_normals` adds the normals (``N3``,
+    ``nvalid``, ``cos_up``, ``curv``, and for clouds the k-NN graph). ``reason`` is set (and the
+    arrays left None) when the input is degenerate.
+    """
 
     reason: str | None
     up: np.ndarray
@@ -194,7 +199,21 @@ def _unit_up(up, source: str) -> np.ndarray:
 
 
 def prepare(obj, params: RampParams, up_cam) -> Prepared:
-    """Pre-process a Frame or an array into a :class:`Prepared` (raises only for wrong types)."""
+    """Pre-process a Frame or an array of points (stage 1: downsampling, distance cut, outliers).
+
+    Args:
+        obj: a :class:`core.frame.Frame`, an organized (H, W, 3) or an unorganized (N, 3) array
+            of points (metres; NaN or all-zero rows are missing).
+        params: the detector's parameters (block size / voxel, ``max_range_m``, outlier tests).
+        up_cam: (3,) up direction in the points' frame (a Frame's own ``up_cam`` when None).
+
+    Returns:
+        The pre-processed cloud without normals, or one with a ``reason`` ("empty_cloud",
+        "all_nan", "too_few_points", "bad_shape") when the data is degenerate.
+
+    Raises:
+        WheelsimError: for a wrong type or dtype, or a missing or invalid up vector.
+    """
     if isinstance(obj, Frame):
         up = _unit_up(obj.up_cam if up_cam is None else up_cam, "a Frame")
         prep = _grid_from_depth(obj.depth, obj.intrinsics, params, up)

@@ -206,23 +206,25 @@ def test_a_stage_replaced_by_a_callable():
     assert np.array_equal(z[:, 320:], ref[:, 320:], equal_nan=True) and np.isfinite(ref[:, 320:]).mean() > 0.3
 
 
+def _snapshot(x: DepthSample) -> list[np.ndarray]:
+    return [x.clean.copy(), x.depth.copy()] + [m.copy() for m in x.invalid + x.invalid_half]
+
+
 def test_stages_are_pure():
+    """Every stage returns a new sample and leaves the one it was given as it was."""
     intr, clean, rgb = _synthetic_scene()
     noise = DepthNoise(intr, params_for_condition("outdoor_noon"), seed=4)
     x = DepthSample.start(clean, noise.bank, rgb)
-    before = {k: None if v is None else v.copy() for k, v in (("clean", x.clean), ("depth", x.depth),
-                                                             ("invalid", x.invalid), ("half", x.invalid_half))}
     rng = np.random.default_rng(0)
     for name in DEFAULT_STAGES:
+        before = _snapshot(x)
         y = STAGES[name](x, random_state=rng)
-        assert y is not x or name == "dark_dropout" and x.rgb is None
-        for k, v in (("clean", x.clean), ("depth", x.depth), ("invalid", x.invalid), ("half", x.invalid_half)):
-            assert (v is None) == (before[k] is None) and (v is None or np.array_equal(v, before[k], equal_nan=True)), \
-                (name, k)
+        assert y is not x, name
+        after = _snapshot(x)
+        assert len(after) == len(before) and all(np.array_equal(p, q, equal_nan=True) for p, q in zip(before, after)), name
         x = y
-        before = {k: None if v is None else v.copy() for k, v in (("clean", x.clean), ("depth", x.depth),
-                                                                 ("invalid", x.invalid), ("half", x.invalid_half))}
-    assert x.final and np.isnan(clean).sum() == np.isnan(_synthetic_scene()[1]).sum()
+    assert x.final and not x.invalid and not x.invalid_half
+    assert np.array_equal(clean, _synthetic_scene()[1], equal_nan=True)  # the caller's depth is untouched
 
 
 @pytest.mark.parametrize("bad", ["no_such_stage", 3, None])
