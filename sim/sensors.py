@@ -195,7 +195,8 @@ class NoiseBank:
         the right, so a running minimum over that window (OpenCV erosion with a one-sided kernel)
         replaces a full suffix scan.
         """
-        invz = cv2.divide(self.fb / 2.0, zs)  # 0 where zs == 0 (no surface: as if infinitely far)
+        # 0 where zs == 0 (no surface: as if infinitely far). cv2.divide gives inf there in OpenCV 5.
+        invz = np.divide(np.float32(self.fb / 2.0), zs, out=np.zeros_like(zs), where=zs > 0)
         up = np.arange(zs.shape[1], dtype=np.float32)[None, :] - invz
         reach = int(math.ceil(self.fb / 2.0 / self.p.min_range_m)) + 1
         win = cv2.erode(up, np.ones((1, reach), np.uint8), anchor=(0, 0), borderType=cv2.BORDER_REPLICATE)
@@ -368,7 +369,7 @@ def lateral_noise(x: DepthSample, random_state: np.random.Generator) -> DepthSam
 
     Nguyen's sigma_L at normal incidence; its theta term adds < 10% below 60 deg and is left out
     so the offsets can come from the precomputed int16 bank. Pixels with no return (0) are
-    carried like any other depth.
+    carried like any other depth (and stay 0 through the axial noise).
     """
     z = cv2.remap(x.settled(), x.bank.lateral_map(random_state), None, cv2.INTER_NEAREST,
                   borderMode=cv2.BORDER_REPLICATE)
@@ -388,8 +389,9 @@ def axial_noise(x: DepthSample, random_state: np.random.Generator) -> DepthSampl
     sig_total = axial_sigma(zc, th, p) * p.noise_factor
     q = zc * zc * (p.subpixel / b.fb)
     sig_s = np.sqrt(np.maximum(sig_total**2 - q * q / 12.0, 0.0)).astype(np.float32)
-    z = cv2.add(x.settled(), cv2.multiply(b.normals(random_state),
-                                          cv2.resize(sig_s, (W, H), interpolation=cv2.INTER_NEAREST)))
+    z0 = x.settled()
+    z = cv2.add(z0, cv2.multiply(b.normals(random_state), cv2.resize(sig_s, (W, H), interpolation=cv2.INTER_NEAREST)))
+    z[z0 <= np.float32(NO_RETURN_M)] = 0.0  # no return stays no return (noise never makes a near return)
     return x.with_depth(z)
 
 

@@ -109,20 +109,41 @@ def _synthetic_scene():
     return intr, z.astype(np.float32), rgb
 
 
-# sha256 of the noisy depth produced by the sensor model *before* its stages became separate
-# corruptors (commit 8814a40, fused DepthNoise.__call__): the default composition must give the
-# same bytes. (condition, bank seed, frame seed, with RGB) -> digest.
+# sha256 of the noisy depth of the default composition. History: digests recorded from the fused
+# model (commit 8814a40) held through the split into corruptor stages (byte-identical); they changed
+# once, with the two defect fixes tested below (no spurious near returns from dropped pixels; no
+# projector shadow beside regions with no surface). (condition, bank seed, frame seed, with RGB) -> digest.
 REFERENCE_SHA256 = {
-    ("indoor", 7, 3, False): "e297b40e79db116c9e7da67ebf1c6af1e02fd6f1efecf60d06c59a1554d7f5ae",
-    ("indoor", 1, 0, True): "73312a780cbe9ef13b87ab80bcbcd9ee1eb70937be3f2624bb0a761745006dc1",
-    ("outdoor_evening", 7, 0, True): "ee81dd54fe485d4af6beebfc5815567a64cdc34c70ec37ccb5244817e4598259",
-    ("outdoor_noon", 1, 3, True): "e73cdb6feead7cdbe4cd7b3f7172923f67ef938c332f7f674f93b217daa32803",
-    ("snow_noon", 7, 3, False): "76d5c7db609b4d36ddd0acc6ed356fc184c826e59de24ecdec1e3a3e61e362d0",
+    ("indoor", 7, 3, False): "1e591694a33a14d70f710d54ecd2fc695a938212374063f9af1695f8015cb2fe",
+    ("indoor", 1, 0, True): "da64cc12e82879183213f0441589eb0b1de9d3e7c678366a6247d442fd8313cb",
+    ("outdoor_evening", 7, 0, True): "6aad417cbaebaf4685af6da62663e6eb280555c50051c76ae26c832b6fb1824b",
+    ("outdoor_noon", 1, 3, True): "e45ebb1c736a5e517764bec97c5c9da6bc117f31b29be16b16c148caeb42c6c4",
+    ("snow_noon", 7, 3, False): "e38ebb725ccc3d2158bb1cd5ce62c2815150111d0af21a33f9d3f2c072cbc4e8",
 }
 
 
+def test_dropped_pixels_never_come_back_as_near_returns():
+    # Everything beyond the 6 m range gate: the sensor returns nothing (the fused model returned
+    # 105703 of 307200 pixels at 5-54 cm here: axial noise sized from the far clean depth).
+    intr, clean, _ = _synthetic_scene()
+    z = DepthNoise(intr, params_for_condition("indoor"), seed=1)(np.full_like(clean, 9.0), np.random.default_rng(0))
+    assert not np.isfinite(z).any()
+
+
+def test_no_projector_shadow_beside_a_region_with_no_surface():
+    # A flat wall at 2 m with no surface (NaN) on the right: nothing on the wall is shadowed (a
+    # division by zero gave inf and shadowed 27840 wall pixels).
+    intr, clean, _ = _synthetic_scene()
+    wall = np.full_like(clean, 2.0)
+    wall[:, 400:] = np.nan
+    noise = DepthNoise(intr, params_for_condition("indoor"), seed=1,
+                       stages=["range_gate", "projector_shadow", "disparity_quantise"])
+    z = noise(wall, np.random.default_rng(0))
+    assert np.isfinite(z[:, :400]).all() and np.isnan(z[:, 400:]).all()
+
+
 @pytest.mark.parametrize("key", sorted(REFERENCE_SHA256))
-def test_default_composition_gives_the_original_bytes(key):
+def test_default_composition_gives_the_recorded_bytes(key):
     cond, bank_seed, frame_seed, with_rgb = key
     intr, clean, rgb = _synthetic_scene()
     noise = DepthNoise(intr, params_for_condition(cond), seed=bank_seed)
@@ -131,12 +152,12 @@ def test_default_composition_gives_the_original_bytes(key):
     assert hashlib.sha256(z.tobytes()).hexdigest() == REFERENCE_SHA256[key]
 
 
-def test_custom_parameters_and_seed_sequences_give_the_original_bytes():
+def test_custom_parameters_and_seed_sequences_give_the_recorded_bytes():
     intr, clean, rgb = _synthetic_scene()
     p = DepthNoiseParams(min_range_m=1.5, max_range_m=3.0, noise_factor=1.7)
     noise = DepthNoise(intr, p, seed=np.random.SeedSequence([5, 2]))
     z = noise(clean, np.random.default_rng(np.random.SeedSequence([4, 4])), rgb=rgb)
-    assert hashlib.sha256(z.tobytes()).hexdigest() == "877af41b909c326e1c535539c4d3ad0172f646d57810691b095a2bb8b705d136"
+    assert hashlib.sha256(z.tobytes()).hexdigest() == "87c9372b3bfee7220e45f3612e95ee7b44ab0841f7ae0b0d9d92485a72c4ba77"
 
 
 def test_the_default_stages_are_the_nine_in_physical_order():
