@@ -20,7 +20,9 @@ from core.robot import SMALL_ROBOT, WHEELCHAIR
 from sim.mecanum import MecanumDrive
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
-MODEL_DIRS = sorted(p for p in MODELS.iterdir() if p.is_dir() and not p.name.startswith(("_", ".")))
+# Folders with a manifest.json hold learned weights (models/cnn), not MJCF models.
+MODEL_DIRS = sorted(p for p in MODELS.iterdir() if p.is_dir() and not p.name.startswith(("_", "."))
+                    and not (p / "manifest.json").is_file())
 SCENES = sorted(MODELS.glob("*/scene*.xml"))
 
 # Per robot: planner preset, total mass (kg), footprint (length, width, height) in m and tolerance,

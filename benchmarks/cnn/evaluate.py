@@ -1,0 +1,78 @@
+"""Evaluating a detector on a labelled image set: mAP@0.5, confusion, per-class precision/recall,
+accuracy by lighting preset, distance and occlusion.
+
+"Accuracy" of an object = it is matched by a detection (IoU >= 0.5, greedy by score, class-
+agnostic) *and* that detection has the right class; a missed object counts as wrong.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from benchmarks.cnn.metrics import confusion, match_frame, mean_average_precision, precision_recall
+
+DIST_BINS = (0.0, 1.0, 2.0, 3.0, 10.0)
+OCC_BINS = (0.0, 0.05, 0.3, 0.6, 1.01)
+
+
+def predict_set(detector, images: np.ndarray) -> tuple[list[list[tuple[int, float, tuple]]], np.ndarray]:
+    """Detections of every image as (class, score, box) lists, and per-image wall times (s)."""
+    preds, times = [], np.empty(images.shape[0])
+    for i in range(images.shape[0]):
+        t = time.perf_counter()
+        r = detector.detect(images[i])
+        times[i] = time.perf_counter() - t
+        preds.append([(d.cls_id, d.score, d.box) for d in r.detections])
+    return preds, times
+
+
+def truths_of(labels: list[dict], n: int) -> list[list[tuple[int, tuple]]]:
+    out: list[list] = [[] for _ in range(n)]
+    for r in labels:
+        out[r["frame"]].append((int(r["cls"]), tuple(r["box"])))
+    return out
+
+
+def evaluate_set(detector, images: np.ndarray, labels: list[dict], classes: tuple[str, ...]) -> dict:
+    """All set metrics (module docstring) as plain numbers."""
+    n = images.shape[0]
+    preds, times = predict_set(detector, images)
+    truths = truths_of(labels, n)
+    C = len(classes)
+    mAP, aps = mean_average_precision(preds, truths, C, 0.5)
+    M = confusion(preds, truths, C, 0.5)
+    prec, rec = precision_recall(M)
+    # Per-object correctness, in label order.
+    by_frame: dict[int, list[int]] = {}
+    for i, r in enumerate(labels):
+        by_frame.setdefault(r["frame"], []).append(i)
+    correct = np.zeros(len(labels), dtype=bool)
+    for f, idx in by_frame.items():
+        for t, k in match_frame(preds[f], truths[f], 0.5):
+            correct[idx[t]] = k >= 0 and preds[f][k][0] == truths[f][t][0]
+
+    def acc(mask) -> dict:
+        m = np.asarray(mask, dtype=bool)
+        return {"n": int(m.sum()), "accuracy": float(correct[m].mean()) if m.any() else math.nan}
+
+    lights = sorted({r["lighting"] for r in labels})
+    dist = np.array([r["distance_m"] for r in labels])
+    occ = np.array([r.get("occlusion", math.nan) for r in labels], dtype=np.float64)
+    out = {
+        "images": n, "objects": len(labels), "mAP50": mAP,
+        "ap50": {c: float(aps[i]) for i, c in enumerate(classes)},
+        "precision": {c: float(prec[i]) for i, c in enumerate(classes)},
+        "recall": {c: float(rec[i]) for i, c in enumerate(classes)},
+        "accuracy": float(correct.mean()) if len(labels) else math.nan,
+        "confusion": M.tolist(), "confusion_axes": list(classes) + ["background/missed"],
+        "by_lighting": {l: acc([r["lighting"] == l for r in labels]) for l in lights},
+        "by_distance": {f"{a:g}-{b:g} m": acc((dist >= a) & (dist < b)) for a, b in zip(DIST_BINS[:-1], DIST_BINS[1:])},
+        "by_occlusion": {f"{a:g}-{min(b, 1):g}": acc((occ >= a) & (occ < b)) for a, b in zip(OCC_BINS[:-1], OCC_BINS[1:])},
+        "by_robot": {rb: acc([r["robot"] == rb for r in labels]) for rb in sorted({r["robot"] for r in labels})},
+        "by_class": {c: acc([r["cls"] == i for r in labels]) for i, c in enumerate(classes)},
+        "detect_ms_median": float(1e3 * np.median(times)) if n else math.nan,
+    }
+    return out

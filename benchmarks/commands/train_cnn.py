@@ -1,0 +1,116 @@
+"""``wheelsim train-cnn``: render the seeded data set, train the grid detector on the CPU, export
+ONNX, evaluate on the validation split and the small fixed test set, write the manifest.
+
+Deterministic given --seed, --data-seed and --threads; --resume continues from the last
+epoch's checkpoint in --out; --ship copies the weights and manifest into models/cnn/.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+import platform
+import shutil
+import subprocess
+import time
+
+from core.errors import WheelsimError
+
+MODEL_DIR = Path(__file__).resolve().parents[2] / "models" / "cnn"
+#: The small fixed test set the test suite re-measures (test split, held-out variants).
+FIXED_TEST = {"split": "test", "seed": 0, "n": 40}
+
+
+def register(sub) -> None:
+    p = sub.add_parser("train-cnn", help="train the CNN obstacle detector from simulated renders (CPU)",
+                       description=__doc__)
+    p.add_argument("--out", default="runs/cnn/train", help="checkpoints, weights and manifest (default runs/cnn/train)")
+    p.add_argument("--data-dir", default="runs/cnn/data", help="rendered data cache (default runs/cnn/data)")
+    p.add_argument("--seed", type=int, default=0, help="training seed (weights, batch order, augmentation)")
+    p.add_argument("--data-seed", type=int, default=0, help="scene seed of the rendered data")
+    p.add_argument("--train", type=int, default=3000, help="training images")
+    p.add_argument("--val", type=int, default=300, help="validation images")
+    p.add_argument("--epochs", type=int, default=6)
+    p.add_argument("--batch", type=int, default=32)
+    p.add_argument("--lr", type=float, default=3e-3)
+    p.add_argument("--threads", type=int, default=1, help="torch threads (the result depends on it)")
+    p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
+    p.add_argument("--resume", action="store_true", help="continue from OUT/ckpt.pt")
+    p.add_argument("--ship", action="store_true", help="copy the weights and manifest into models/cnn/")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=run)
+
+
+def git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                              cwd=Path(__file__).resolve().parents[2]).stdout.strip()
+    except Exception:  # noqa: BLE001
+        return "unknown"
+
+
+def fixed_test_metrics(detector) -> dict:
+    """Metrics on :data:`FIXED_TEST` (rendered afresh; ~5 s)."""
+    from benchmarks.cnn.data import generate
+    from benchmarks.cnn.evaluate import evaluate_set
+
+    imgs, labels = generate(FIXED_TEST["seed"], FIXED_TEST["split"], FIXED_TEST["n"], None, progress=False)
+    m = evaluate_set(detector, imgs, labels, detector.classes)
+    return {k: m[k] for k in ("images", "objects", "mAP50", "accuracy", "recall", "precision")}
+
+
+def run(args) -> int:
+    for name in ("train", "val", "epochs", "batch", "threads"):
+        if getattr(args, name) < 1:
+            raise WheelsimError(f"--{name}: expected a positive integer, got {getattr(args, name)}")
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import numpy as np
+
+    from benchmarks.cnn.data import HEIGHT, WIDTH, generate
+    from benchmarks.cnn.evaluate import evaluate_set
+    from benchmarks.cnn.train import export_onnx, train
+    from perception.cnn.infer import Detector
+    from perception.cnn.records import CLASSES
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    prog = not args.no_progress
+    t0 = time.perf_counter()
+    tr_x, tr_y = generate(args.data_seed, "train", args.train, Path(args.data_dir), progress=prog)
+    va_x, va_y = generate(args.data_seed, "val", args.val, Path(args.data_dir), progress=prog)
+    t_data = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    res = train(tr_x, tr_y, out, seed=args.seed, epochs=args.epochs, batch=args.batch, lr=args.lr, threads=args.threads,
+                n_classes=len(CLASSES), resume=args.resume, progress=prog, max_minutes=args.max_minutes)
+    t_train = time.perf_counter() - t1
+    diff = export_onnx(out / "detector.pt", out / "detector.onnx", len(CLASSES), 16, (WIDTH, HEIGHT))
+    manifest = {
+        "classes": list(CLASSES), "input_size": [WIDTH, HEIGHT], "width": 16, "params": res["params"],
+        "data": {"seed": args.data_seed, "train_images": args.train, "val_images": args.val,
+                 "train_objects": len(tr_y), "val_objects": len(va_y),
+                 "splits": "core.seeding.rng(seed, 'cnn', split, index); test split = held-out sizes, hues, texture"},
+        "training": {"seed": args.seed, "epochs": args.epochs, "epochs_done": res["epochs_done"], "batch": args.batch,
+                     "lr": args.lr, "threads": args.threads, "history": res["history"], "wall_s": t_train,
+                     "data_wall_s": t_data},
+        "commit": git_commit(), "onnx_max_abs_diff": diff,
+        "versions": {"torch": __import__("torch").__version__, "onnxruntime": __import__("onnxruntime").__version__,
+                     "numpy": np.__version__},
+        "machine": {"cpu": platform.processor() or platform.machine(), "load_average": os.getloadavg()},
+    }
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    det = Detector(out, "onnx")
+    val = evaluate_set(det, va_x, va_y, det.classes)
+    manifest["metrics"] = {"val": {k: val[k] for k in ("images", "objects", "mAP50", "accuracy", "recall", "precision")},
+                           "fixed_test": {**fixed_test_metrics(det), "set": FIXED_TEST}}
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    print(f"train-cnn: {res['epochs_done']}/{args.epochs} epochs in {t_train / 60:.1f} min (data {t_data / 60:.1f} min); "
+          f"val mAP@0.5 {val['mAP50']:.3f}, accuracy {val['accuracy']:.3f}; "
+          f"fixed test mAP@0.5 {manifest['metrics']['fixed_test']['mAP50']:.3f}; ONNX |diff| {diff:.1e}")
+    print("  val recall: " + ", ".join(f"{c} {v:.2f}" for c, v in val["recall"].items()))
+    if args.ship:
+        MODEL_DIR.mkdir(parents=True, exist_ok=True)
+        for f in ("detector.pt", "detector.onnx", "manifest.json"):
+            shutil.copy2(out / f, MODEL_DIR / f)
+        print(f"  shipped to {MODEL_DIR}")
+    return 0

@@ -1,0 +1,102 @@
+"""``wheelsim bench cnn``: CNN inference time and the whole per-frame pipeline time, one core.
+
+Prints, and writes as JSON (``--out``, default runs/bench/cnn.json, with the commit, CPU model
+and load average):
+  inference (onnxruntime)   the network alone on a 160x120 input (goal <= 5 ms per frame)
+  inference (torch eager)   the same network in torch, for comparison
+  detect                    resize 640x480 -> 160x120 + network + decoding + NMS
+  pipeline                  detect + gate + stripe + triangulation + measurement on a rendered
+                            640x480 wheelchair frame with a box, a shoe and a small robot in the
+                            laser's path (goal <= 10 ms CPU); the paper reports 45 / 50 ms
+CPU (process) time and wall time; one thread everywhere.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+import platform
+import time
+
+import numpy as np
+
+
+def _times(fn, n: int) -> np.ndarray:
+    for _ in range(3):
+        fn()
+    out = np.empty((n, 2))
+    for i in range(n):
+        t, c = time.perf_counter(), time.process_time()
+        fn()
+        out[i] = time.perf_counter() - t, time.process_time() - c
+    return out
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(prog="wheelsim bench cnn")
+    ap.add_argument("--repeats", type=int, default=200)
+    ap.add_argument("--out", default="runs/bench/cnn.json")
+    args = ap.parse_args(argv)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import cv2
+
+    cv2.setNumThreads(1)
+    from benchmarks.cnn.cases import FULL, cal_params, model_calibs
+    from benchmarks.commands.train_cnn import git_commit
+    from perception.cnn.gated import GateParams, gated_measure
+    from perception.cnn.infer import Detector, preprocess
+    from sim.cnn_scenes import FrameConfig, Placement, PoolScene
+
+    det = Detector(backend="onnx", threads=1)
+    tdet = Detector(backend="torch", threads=1)
+    cfg = FrameConfig("wheelchair", (Placement("box", 1.35, 0.25, 0.2, (0.3, 0.4, 0.4), (0.6, 0.45, 0.3)),
+                                     Placement("shoe", 1.35, -0.2, 0.5, (1, 1, 1), (0.8, 0.2, 0.2)),
+                                     Placement("two_wheel_robot", 1.2, -0.6, 0.0, (1, 1, 1), (0.3, 0.35, 0.8))))
+    with PoolScene(*FULL) as pool:
+        img = pool.render(cfg, np.random.default_rng(0)).rgb
+    cal = model_calibs(*FULL)["wheelchair"]
+    gp = GateParams(obstacle=cal_params("wheelchair"))
+    x = preprocess(img, det.params.input_size)
+    t_onnx = _times(lambda: det.raw(x), args.repeats)
+    t_torch = _times(lambda: tdet.raw(x), max(20, args.repeats // 5))
+    t_det = _times(lambda: det.detect(img), args.repeats)
+    res = det.detect(img)
+    t_pipe = _times(lambda: gated_measure(img, det.detect(img), cal, gp), args.repeats)
+    g = gated_measure(img, res, cal, gp)
+    load = os.getloadavg()
+    figs = {}
+    print(f"wheelsim bench cnn: {_cpu_model()}, 1 thread, load average {load[0]:.2f} on {os.cpu_count()} cores")
+    print(f"  frame: {len(res.detections)} detections "
+          f"({', '.join(f'{d.cls} {d.score:.2f}' for d in res.detections)}), "
+          f"{sum(o.measured for o in g.obstacles)} measured by the gated laser")
+    for name, t in (("inference onnxruntime (160x120)", t_onnx), ("inference torch eager (160x120)", t_torch),
+                    ("detect (resize + onnx + decode + NMS)", t_det), ("pipeline (detect + gated laser, 640x480)", t_pipe)):
+        figs[name] = {"wall_median_ms": 1e3 * float(np.median(t[:, 0])), "wall_p90_ms": 1e3 * float(np.percentile(t[:, 0], 90)),
+                      "cpu_median_ms": 1e3 * float(np.median(t[:, 1])), "n": int(t.shape[0])}
+        f = figs[name]
+        print(f"  {name:<44s} wall median {f['wall_median_ms']:7.3f} ms  p90 {f['wall_p90_ms']:7.3f} ms   "
+              f"CPU median {f['cpu_median_ms']:7.3f} ms")
+    ok_inf = figs["inference onnxruntime (160x120)"]["cpu_median_ms"] <= 5.0
+    ok_pipe = figs["pipeline (detect + gated laser, 640x480)"]["cpu_median_ms"] <= 10.0
+    print(f"  goal inference <= 5 ms (CPU): {'met' if ok_inf else 'NOT met'}; "
+          f"pipeline <= 10 ms (CPU): {'met' if ok_pipe else 'NOT met'}; paper: 45 ms small robot / 50 ms wheelchair")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"bench": "cnn", "commit": git_commit(), "cpu": _cpu_model(), "load_average": load,
+                               "threads": 1, "figures": figs, "goals_met": {"inference": ok_inf, "pipeline": ok_pipe}},
+                              indent=1))
+    print(f"  written {out}")
+    return 0
