@@ -70,7 +70,9 @@ def table_cases(run_seed: int, robot: str, mix) -> list[tuple[str, int, FrameCon
             light = _pick(g, LIGHTS)
             xf = float(g.uniform(lo, hi))
             y0 = float(g.uniform(-0.05, 0.05)) * (1.0 if robot == "mecanum_robot" else 4.0)
-            speed = 0.02 if robot == "mecanum_robot" else (0.1 if kind == "two_wheel_robot" else 0.3)
+            # Lateral motion per frame: the small robot's narrow view allows 2 cm, the chair's 10 cm
+            # (a robot at 0.1 m/s 1 s apart, or a person walking 0.5 m/s filmed at 5 Hz).
+            speed = 0.02 if robot == "mecanum_robot" else 0.1
             tgt = _target(g, kind, robot, xf, y0)
             floor = ((0.45, 0.45, 0.47), (0.5, 0.38, 0.25), (0.18, 0.5, 0.2))[int(g.integers(0, 3))]
             for f in range(frames if dynamic else 1):

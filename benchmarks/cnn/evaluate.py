@@ -14,6 +14,8 @@ import numpy as np
 
 from benchmarks.cnn.metrics import confusion, match_frame, mean_average_precision, precision_recall
 
+#: The small fixed test set the test suite re-measures (test split, held-out variants).
+FIXED_TEST = {"split": "test", "seed": 0, "n": 40}
 DIST_BINS = (0.0, 1.0, 2.0, 3.0, 10.0)
 OCC_BINS = (0.0, 0.05, 0.3, 0.6, 1.01)
 
@@ -76,3 +78,12 @@ def evaluate_set(detector, images: np.ndarray, labels: list[dict], classes: tupl
         "detect_ms_median": float(1e3 * np.median(times)) if n else math.nan,
     }
     return out
+
+
+def fixed_test_metrics(detector) -> dict:
+    """Metrics of ``detector`` on :data:`FIXED_TEST` (rendered afresh, not cached; ~5 s)."""
+    from benchmarks.cnn.data import generate
+
+    imgs, labels = generate(FIXED_TEST["seed"], FIXED_TEST["split"], FIXED_TEST["n"], None, progress=False)
+    m = evaluate_set(detector, imgs, labels, detector.classes)
+    return {k: m[k] for k in ("images", "objects", "mAP50", "accuracy", "recall", "precision")}

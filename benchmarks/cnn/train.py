@@ -32,6 +32,17 @@ from core.seeding import rng as seeded_rng
 STRIDE = 8
 
 
+def git_commit() -> str:
+    """The repository's HEAD commit ("unknown" outside a git checkout)."""
+    import subprocess
+
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                              cwd=Path(__file__).resolve().parents[2]).stdout.strip()
+    except Exception:  # noqa: BLE001
+        return "unknown"
+
+
 def build_targets(boxes: list[np.ndarray], classes: list[np.ndarray], grid: tuple[int, int]) -> tuple[np.ndarray, ...]:
     """Per-image cell targets: obj (B, Hc, Wc) float32, cls (B, Hc, Wc) int64 (-1 = none),
     ltrb (B, 4, Hc, Wc) float32 in cell units, and the matched boxes (B, 4, Hc, Wc) in pixels."""
@@ -139,10 +150,12 @@ def _augment(x, boxes: list[np.ndarray], g: np.random.Generator, width: int):
 
 def train(images: np.ndarray, labels: list[dict], out_dir: Path, seed: int = 0, epochs: int = 20, batch: int = 32,
           lr: float = 3e-3, threads: int = 2, width: int = 16, n_classes: int = 6, resume: bool = False,
-          progress: bool = True, max_minutes: float | None = None) -> dict:
+          progress: bool = True, max_minutes: float | None = None, init: Path | None = None) -> dict:
     """Train a :class:`perception.cnn.model.GridDetector`; checkpoint every epoch to ``out_dir/ckpt.pt``.
 
-    Returns the history (per-epoch losses, wall time) and writes ``out_dir/detector.pt`` (state dict).
+    ``init``: a state dict to start from instead of fresh weights (a second training stage).
+
+    Returns the history (per-epoch losses, wall and CPU time) and writes ``out_dir/detector.pt``.
     """
     import torch
 
@@ -154,6 +167,8 @@ def train(images: np.ndarray, labels: list[dict], out_dir: Path, seed: int = 0, 
     out_dir.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(seed)
     net = GridDetector(n_classes, width)
+    if init is not None:
+        net.load_state_dict(torch.load(init, map_location="cpu", weights_only=True))
     opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=5e-4)
     n = images.shape[0]
     steps = epochs * math.ceil(n / batch)
@@ -183,7 +198,7 @@ def train(images: np.ndarray, labels: list[dict], out_dir: Path, seed: int = 0, 
         order = g.permutation(n)
         sums = {"loss": 0.0, "obj": 0.0, "box": 0.0, "cls": 0.0}
         nb = 0
-        t_ep = time.perf_counter()
+        t_ep, c_ep = time.perf_counter(), time.process_time()
         for s in range(0, n, batch):
             ids = order[s:s + batch]
             x = torch.from_numpy(images[ids].transpose(0, 3, 1, 2).astype(np.float32) / 255.0)
@@ -203,7 +218,8 @@ def train(images: np.ndarray, labels: list[dict], out_dir: Path, seed: int = 0, 
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(epoch=ep, loss=f"{sums['loss'] / nb:.3f}")
-        rec = {"epoch": ep, **{k: v / max(nb, 1) for k, v in sums.items()}, "wall_s": time.perf_counter() - t_ep}
+        rec = {"epoch": ep, **{k: v / max(nb, 1) for k, v in sums.items()}, "wall_s": time.perf_counter() - t_ep,
+               "cpu_s": time.process_time() - c_ep}
         history.append(rec)
         torch.save({"model": net.state_dict(), "opt": opt.state_dict(), "sched": sched.state_dict(), "epoch": ep,
                     "history": json.dumps(history)}, ckpt)

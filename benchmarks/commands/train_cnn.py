@@ -12,14 +12,12 @@ import os
 from pathlib import Path
 import platform
 import shutil
-import subprocess
 import time
 
 from core.errors import WheelsimError
 
 MODEL_DIR = Path(__file__).resolve().parents[2] / "models" / "cnn"
-#: The small fixed test set the test suite re-measures (test split, held-out variants).
-FIXED_TEST = {"split": "test", "seed": 0, "n": 40}
+
 
 
 def register(sub) -> None:
@@ -37,27 +35,23 @@ def register(sub) -> None:
     p.add_argument("--threads", type=int, default=1, help="torch threads (the result depends on it)")
     p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
     p.add_argument("--resume", action="store_true", help="continue from OUT/ckpt.pt")
+    p.add_argument("--init", default=None, help="start from this state dict (a second stage); its manifest's "
+                   "training record is kept in the new manifest as 'previous_stage'")
     p.add_argument("--ship", action="store_true", help="copy the weights and manifest into models/cnn/")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=run)
 
 
-def git_commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
-                              cwd=Path(__file__).resolve().parents[2]).stdout.strip()
-    except Exception:  # noqa: BLE001
-        return "unknown"
-
-
-def fixed_test_metrics(detector) -> dict:
-    """Metrics on :data:`FIXED_TEST` (rendered afresh; ~5 s)."""
-    from benchmarks.cnn.data import generate
-    from benchmarks.cnn.evaluate import evaluate_set
-
-    imgs, labels = generate(FIXED_TEST["seed"], FIXED_TEST["split"], FIXED_TEST["n"], None, progress=False)
-    m = evaluate_set(detector, imgs, labels, detector.classes)
-    return {k: m[k] for k in ("images", "objects", "mAP50", "accuracy", "recall", "precision")}
+def _previous(init: str | None) -> dict | None:
+    """The manifest beside an --init state dict (its data, training record and metrics), if any."""
+    if not init:
+        return None
+    man = Path(init).with_name("manifest.json")
+    if not man.is_file():
+        return {"weights": str(init)}
+    m = json.loads(man.read_text())
+    return {"weights": str(init), "training": m.get("training"), "metrics": m.get("metrics"),
+            "commit": m.get("commit"), "previous_stage": m.get("previous_stage")}
 
 
 def run(args) -> int:
@@ -68,8 +62,8 @@ def run(args) -> int:
     import numpy as np
 
     from benchmarks.cnn.data import HEIGHT, WIDTH, generate
-    from benchmarks.cnn.evaluate import evaluate_set
-    from benchmarks.cnn.train import export_onnx, train
+    from benchmarks.cnn.evaluate import FIXED_TEST, evaluate_set, fixed_test_metrics
+    from benchmarks.cnn.train import export_onnx, git_commit, train
     from perception.cnn.infer import Detector
     from perception.cnn.records import CLASSES
 
@@ -82,7 +76,8 @@ def run(args) -> int:
     t_data = time.perf_counter() - t0
     t1 = time.perf_counter()
     res = train(tr_x, tr_y, out, seed=args.seed, epochs=args.epochs, batch=args.batch, lr=args.lr, threads=args.threads,
-                n_classes=len(CLASSES), resume=args.resume, progress=prog, max_minutes=args.max_minutes)
+                n_classes=len(CLASSES), resume=args.resume, progress=prog, max_minutes=args.max_minutes,
+                init=Path(args.init) if args.init else None)
     t_train = time.perf_counter() - t1
     diff = export_onnx(out / "detector.pt", out / "detector.onnx", len(CLASSES), 16, (WIDTH, HEIGHT))
     manifest = {
@@ -94,6 +89,7 @@ def run(args) -> int:
                      "lr": args.lr, "threads": args.threads, "history": res["history"], "wall_s": t_train,
                      "data_wall_s": t_data},
         "commit": git_commit(), "onnx_max_abs_diff": diff,
+        "previous_stage": _previous(args.init),
         "versions": {"torch": __import__("torch").__version__, "onnxruntime": __import__("onnxruntime").__version__,
                      "numpy": np.__version__},
         "machine": {"cpu": platform.processor() or platform.machine(), "load_average": os.getloadavg()},

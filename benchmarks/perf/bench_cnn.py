@@ -55,7 +55,7 @@ def main(argv: list[str]) -> int:
 
     cv2.setNumThreads(1)
     from benchmarks.cnn.cases import FULL, cal_params, model_calibs
-    from benchmarks.commands.train_cnn import git_commit
+    from benchmarks.cnn.train import git_commit
     from perception.cnn.gated import GateParams, gated_measure
     from perception.cnn.infer import Detector, preprocess
     from sim.cnn_scenes import FrameConfig, Placement, PoolScene

@@ -27,7 +27,7 @@ def test_manifest_records_how_the_weights_were_made(manifest):
 
 
 def test_shipped_weights_reach_the_shipped_metrics(manifest):
-    from benchmarks.commands.train_cnn import fixed_test_metrics
+    from benchmarks.cnn.evaluate import fixed_test_metrics
     from perception.cnn.infer import Detector
 
     got = fixed_test_metrics(Detector())
