@@ -69,7 +69,9 @@ def test_gate_drops_a_stripe_like_distractor_outside_the_box(pool):
 
     x_front = 1.25
     cfg = FrameConfig("wheelchair", (Placement("box", x_front + 0.15, 0.25, 0.0, (0.3, 0.4, 0.4), (0.6, 0.45, 0.3)),
-                                     Placement("mat", 1.05, -0.35, 0.1, (0.03, 1.0, 1.0), (0.15, 0.95, 0.2))),
+                                     # green tape on the floor: its camera rays cross the laser plane at
+                                     # x ~ 1.15 m, z ~ 0.11 m, a phantom obstacle if triangulated.
+                                     Placement("mat", 1.4, -0.4, 0.0, (0.02, 0.5, 1.0), (0.15, 0.95, 0.2))),
                       lighting="bright_indoor", emitters=("laser",))
     fr = pool.render(cfg, np.random.default_rng(1))
     box = [o for o in fr.objects if o.cls == "box"][0].box
@@ -78,7 +80,13 @@ def test_gate_drops_a_stripe_like_distractor_outside_the_box(pool):
     g = gated_measure(fr.rgb, det, cal, GateParams(obstacle=cal_params("wheelchair")))
     o = g.obstacles[0]
     assert o.measured and abs(o.distance_m - x_front) < 0.01
-    assert 0.3 < o.height_m < 0.4
+    # "Height" is the highest lit point (the paper's T_r): where the sheet meets the front face.
+    from sim.cnn_scenes import low_res_rig
+
+    rig = low_res_rig("wheelchair", 640, 480)
+    x_e = rig.laser.T_base_emitter[0, 3]
+    z_sheet = rig.laser_height * (1.0 - (x_front - x_e) / rig.floor_distance())
+    assert abs(o.height_m - z_sheet) < 0.01
     # Without the gate the green tape is triangulated too: an obstacle that does not exist.
     um = measure_obstacles(triangulate(extract_stripe(fr.rgb, GREEN_532), cal.intrinsics, cal.plane), cal.T_base_cam,
                            cal_params("wheelchair"))
