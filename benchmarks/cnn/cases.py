@@ -143,11 +143,16 @@ def clutter_config(run_seed: int, robot: str, i: int) -> FrameConfig:
             if behind or beside:
                 ps.append(p)
                 break
-    d = float(g.uniform(*LASER_X[robot])) + (0.15 if robot == "wheelchair" else 0.05)
-    tape_w = 0.03 if robot == "wheelchair" else 0.012
-    ps.append(Placement("mat", d, float(g.uniform(-0.2, 0.2)) * (1 if robot == "wheelchair" else 0.3),
-                        float(g.uniform(-0.25, 0.25)), (tape_w, 1.4 if robot == "wheelchair" else 0.4, 1.0),
-                        (0.15, 0.95, 0.2), "flat"))
+    # The tape lies on the floor beside the target, across the view (a horizontal line in the
+    # image, outside the target's box): its pixels' camera rays cross the laser sheet above the
+    # floor, a phantom obstacle if triangulated.
+    small = robot == "mecanum_robot"
+    half_w = 0.5 * (tgt.scale[1] if kind == "box" else 0.1 * tgt.scale[1] if kind == "shoe" else 0.12 * tgt.scale[1])
+    length, gap = (0.1, 0.04) if small else (0.25, 0.12)
+    side = -1.0 if tgt.y_m > 0 else 1.0
+    x_front = tgt.x_m - (tgt.scale[0] / 2 if kind == "box" else 0.14 * tgt.scale[0] if kind == "shoe" else 0.1 * tgt.scale[0])
+    ps.append(Placement("mat", x_front + (0.02 if small else 0.1), tgt.y_m + side * (half_w + gap + length / 2), 0.0,
+                        (0.008 if small else 0.02, length, 1.0), (0.15, 0.95, 0.2), "flat"))
     return FrameConfig(robot=robot, placements=tuple(ps), lighting="bright_indoor", emitters=("laser",))
 
 
