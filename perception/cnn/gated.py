@@ -36,8 +36,8 @@ import numpy as np
 from core.errors import WheelsimError
 from core.frame import CameraIntrinsics
 from perception.cnn.records import DetectionResult, GatedObstacle, GatedResult
-from perception.laser import (GREEN_532, STAIR_532, ObstacleParams, Plane, StairParams, StripeParams, extract_stripe,
-                              measure_obstacles, measure_stairs, triangulate)
+from perception.laser import (GREEN_532, STAIR_532, ObstacleParams, Plane, StairParams, StripeParams, StripeProfile,
+                              extract_stripe, measure_obstacles, measure_stairs, triangulate)
 
 __all__ = ["GateParams", "LaserCalib", "gate_mask", "gated_measure"]
 
@@ -129,6 +129,30 @@ def gate_mask(image: np.ndarray, boxes: list[tuple[int, int, int, int]], p: Gate
     return mask > 0
 
 
+def _extract_in_mask(image: np.ndarray, mask: np.ndarray, sp: StripeParams, size: tuple[int, int]):
+    """:func:`extract_stripe` on the mask's bounding rectangle (plus the extractor's own context:
+    top-hat and flank rows) instead of the whole frame, centres shifted back to frame pixels.
+    Why: the extractor's cost is per pixel and the boxes usually cover a fraction of the frame
+    (`wheelsim bench cnn` measures the effect). The extractor's noise-adaptive threshold is then
+    taken over that rectangle rather than the whole frame."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask.any(axis=0))
+    m = sp.tophat_px + sp.flank_px + 2
+    H, W = mask.shape
+    y0, y1 = max(0, rows[0] - m), min(H, rows[-1] + 1 + m)
+    x0, x1 = max(0, cols[0] - m), min(W, cols[-1] + 1 + m)
+    if y1 - y0 < sp.tophat_px + 1 or x1 - x0 < 2:
+        y0, y1, x0, x1 = 0, H, 0, W
+    prof = extract_stripe(np.ascontiguousarray(image[y0:y1, x0:x1]), sp, roi_mask=mask[y0:y1, x0:x1])
+    return StripeProfile(prof.u + x0, prof.v + y0, prof.weight, prof.peak, prof.segment, size, prof.axis, prof.reason)
+
+
+def _columns_shared(boxes: list[tuple[int, int, int, int]]) -> bool:
+    """Whether any two boxes overlap in image columns."""
+    b = sorted(boxes)
+    return any(b[i + 1][0] < b[i][2] for i in range(len(b) - 1))
+
+
 def _in_box(u: np.ndarray, v: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray:
     x0, y0, x1, y1 = box
     return (u >= x0) & (u < x1) & (v >= y0) & (v < y1)
@@ -166,15 +190,21 @@ def gated_measure(image: np.ndarray, detections: DetectionResult, calib: LaserCa
     size = (intr.width, intr.height)
     obst_boxes = [b for b, d in zip(boxes, detections.detections) if d.cls != "stairs" or calib.stair_plane is None]
     mask = gate_mask(image, obst_boxes, params, params.stripe.channel)
-    prof = extract_stripe(image, params.stripe, expected_size=size, roi_mask=mask) if mask.any() else None
+    prof = _extract_in_mask(image, mask, params.stripe, size) if mask.any() else None
     pts = triangulate(prof, intr, calib.plane) if prof is not None and prof.ok else None
     spts = None
     if calib.stair_plane is not None and any(d.cls == "stairs" for d in detections.detections):
         simg = image if stair_image is None else stair_image
         sboxes = [b for b, d in zip(boxes, detections.detections) if d.cls == "stairs"]
         smask = gate_mask(simg, sboxes, params, params.stair_stripe.channel)
-        sprof = extract_stripe(simg, params.stair_stripe, expected_size=size, roi_mask=smask) if smask.any() else None
+        sprof = _extract_in_mask(simg, smask, params.stair_stripe, size) if smask.any() else None
         spts = triangulate(sprof, intr, calib.stair_plane) if sprof is not None and sprof.ok else None
+    # One obstacle measurement over every gated point when the obstacle boxes do not share image
+    # columns (each measured obstacle then belongs to the box its columns fall in; measure_obstacles
+    # dominates the stage's time); boxes that share columns are measured one by one.
+    shared = _columns_shared([b for b, d in zip(boxes, detections.detections)
+                              if d.cls != "stairs" or calib.stair_plane is None])
+    whole = measure_obstacles(pts, calib.T_base_cam, params.obstacle) if pts is not None and pts.ok and not shared else None
     out = []
     for box, d in zip(boxes, detections.detections):
         if d.cls == "stairs" and calib.stair_plane is not None:
@@ -203,8 +233,16 @@ def gated_measure(image: np.ndarray, detections: DetectionResult, calib: LaserCa
         if not sel.ok:
             out.append(GatedObstacle(d, 0, reason="no_stripe_in_box"))
             continue
-        om = measure_obstacles(sel, calib.T_base_cam, params.obstacle)
-        o = om.nearest
+        if whole is not None:
+            mine = [ob for ob in whole.obstacles if ob.u_range[1] >= box[0] and ob.u_range[0] < box[2]]
+            o = min(mine, key=lambda ob: ob.distance_m) if mine else None
+            om = whole if mine else None
+        else:
+            om = measure_obstacles(sel, calib.T_base_cam, params.obstacle)
+            o = om.nearest
+        if om is None:
+            out.append(GatedObstacle(d, len(sel), reason="no_obstacle_points"))
+            continue
         if o is None:
             out.append(GatedObstacle(d, len(sel), reason=om.reason or "no_obstacle_points"))
             continue
