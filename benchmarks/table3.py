@@ -463,7 +463,7 @@ def _judge(rec: dict) -> dict:
 
 
 #: Wall-clock columns: kept out of records.parquet (identical across runs) and written to timings.parquet.
-TIMING_COLUMNS = ("t_pipeline_s",)
+TIMING_COLUMNS = ("t_pipeline_s", "wall_detect_ms", "cpu_detect_ms", "wall_laser_ms", "cpu_laser_ms")
 
 
 @dataclass(frozen=True)
@@ -487,6 +487,10 @@ class Table3Experiment:
             return len(t.distances_m or s["ut"]) * t.trials
         if t.kind == "dynamic":
             return t.trials * t.frames
+        if t.kind == "cnn":
+            from benchmarks.cnn.cases import TABLE3_MIX, TABLE4_MIX
+
+            return sum(n for _, n, _ in (TABLE3_MIX if t.robot == "mecanum_robot" else TABLE4_MIX))
         return t.count
 
     def key_payload(self, t: LaserTask) -> dict:
@@ -495,9 +499,11 @@ class Table3Experiment:
 
     def task_columns(self, t: LaserTask) -> dict:
         # The gate tests each row; rows too small to test alone are pooled per robot.
-        return {"row_key": f"{t.robot}:{t.row}", "pool_key": t.robot, "kind": t.kind, "task_robot": t.robot}
+        return {"row_key": f"{t.robot}:{t.row}", "pool_key": t.robot, "task_kind": t.kind, "task_robot": t.robot}
 
     def run_task(self, t: LaserTask, sinks=(), key: str = "") -> list[dict]:
+        if t.kind == "cnn":
+            return _cnn_rows(t, self.run_seed, self.n_rows(t))
         try:
             pipes = _pipelines_for(t.robot, self.run_seed)
         except Exception as exc:
@@ -523,6 +529,28 @@ class Table3Experiment:
             judged = {} if t.kind == "calibration" else _judge(rec)
             rows.append({"scenario_id": t.id, "frame_index": i, **rec, **judged, "error": ""})
         return rows
+
+
+def _cnn_rows(t: LaserTask, seed: int, n: int) -> list[dict]:
+    """The CNN classification cases (benchmarks/cnn/cases.py) as frames: success = right class."""
+    try:
+        from benchmarks.cnn.rows import case_records
+        from perception.cnn.infer import Detector
+
+        det = Detector()
+    except Exception as exc:
+        raise SetupFailure(f"{t.id}: CNN detector unavailable: {type(exc).__name__}: {exc}") from exc
+    try:
+        recs = case_records(seed, t.robot, detector=det)
+    except Exception as exc:
+        return error_rows(t.id, n, exc)
+    rows = []
+    for i, r in enumerate(recs):
+        outcome = "correct" if r["correct"] else ("wrong_class" if r["pred_cls"] is not None else "not_found")
+        rows.append({"scenario_id": t.id, "frame_index": i, "experiment": "cnn", **r,
+                     "pred_cls": "" if r["pred_cls"] is None else str(r["pred_cls"]), "outcome": outcome,
+                     "success": bool(r["correct"]), "abs_error_m": math.nan, "error": ""})
+    return rows
 
 
 def run_table3(out, tasks: tuple[LaserTask, ...], seed: int = 0, workers: int = 1, progress: bool = True,

@@ -23,7 +23,16 @@ def summarise(df: pd.DataFrame) -> dict:
     """The numbers of the table (metres unless named otherwise), from the records alone."""
     out: dict = {}
     ok = df[df["outcome"] != "error"] if "outcome" in df else df
-    meas = ok[ok["experiment"] != "calibration"] if "experiment" in ok else ok.iloc[:0]
+    meas = ok[~ok["experiment"].isin(["calibration", "cnn"])] if "experiment" in ok else ok.iloc[:0]
+    cnn = ok[ok["experiment"] == "cnn"] if "experiment" in ok else ok.iloc[:0]
+    out["cnn"] = {}
+    for robot in sorted(cnn["robot"].dropna().unique()) if len(cnn) else []:
+        c = cnn[cnn["robot"] == robot]
+        cpu = (c["cpu_detect_ms"] + c["cpu_laser_ms"]) if "cpu_detect_ms" in c else pd.Series(dtype=float)
+        out["cnn"][robot] = {"correct": int(c["success"].sum()), "n": int(len(c)),
+                             "cpu_ms_median": float(cpu.median()) if len(cpu) else math.nan,
+                             "per_kind": {k: [int(g["success"].sum()), int(len(g))] for k, g in c.groupby("kind")}}
+        out.setdefault(robot, {"time_median_ms": math.nan})
     for robot in sorted(meas["robot"].dropna().unique()) if len(meas) else []:
         r = {}
         d = meas[meas["robot"] == robot]
@@ -107,8 +116,17 @@ def render_markdown(summary: dict, args_text: str) -> str:
         row(f"Static, {preset.replace('_', ' ')} preset: obstacle found", "-", f"preset_{preset}_found", fmt=pct)
     row("U-/T-shaped obstacle error, mean |error| (3 trials)", "0.42 cm avg (3 trials)", "ut_avg")
     row("Dynamic obstacle error, mean |error| (3 trials x 6 frames)", "0.11 cm avg (constant distance)", "dynamic_avg")
-    row("Obstacle classification (CNN)", "88% (44/50) small robot; 75% (15/20) wheelchair", None,
-        extra=["not yet measured"] * (2 * len(robots)))
+    cells = []
+    for r in robots:
+        c = summary.get("cnn", {}).get(r)
+        if c:
+            kinds = ", ".join(f"{k} {a}/{b}" for k, (a, b) in sorted(c["per_kind"].items()))
+            cells += [f"{100 * c['correct'] / max(c['n'], 1):.0f}% ({c['correct']}/{c['n']}; {kinds})",
+                      f"CPU {c['cpu_ms_median']:.1f} ms/frame (CNN + gated laser)"]
+        else:
+            cells += ["not in this run", ""]
+    row("Obstacle classification (CNN, held-out variants; docs/cnn.md)",
+        "88% (44/50) small robot; 75% (15/20) wheelchair", None, extra=cells)
     for pose in ("model", "along_flight"):
         row(f"Stair recognition rate, stair laser pose `{pose}` (count right, every riser and tread within 1 cm)",
             "80% (4/5 steps), wheelchair", f"stairs_{pose}_rate", fmt=pct)
@@ -135,7 +153,8 @@ def render_markdown(summary: dict, args_text: str) -> str:
         "  key part: experiment, robot, preset/pose, distance, trial]).",
         "* The tasks are catalogued in scenarios/catalogue/table3.yaml and run through the shared runner (resumable);",
         "  each frame's `success` (|exact error| <= 1 cm, or the stair flight recognised) is what `wheelsim gate` compares.",
-        "* The CNN classification rows belong to a later issue and are not measured.",
+        "* CNN rows: the shipped grid detector (models/cnn) on the paper's case mix, rendered at 640x480 with held-out",
+        "  object variants; a case is correct when the best box with IoU >= 0.5 has the right class (docs/cnn.md).",
         f"* Command: `wheelsim table3 {args_text}`",
     ]
     return "\n".join(["# Tables 3-4: line-laser measurement rows (simulation)", ""] + rows + cal + notes) + "\n"
@@ -147,8 +166,11 @@ def plot_errors(df, path: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    df = df[df["experiment"].isin(["static", "static_seeds"])] if "experiment" in df else df.iloc[:0]
     robots = [r for r in ("mecanum_robot", "wheelchair") if r in set(df["robot"])]
     fig, axes = plt.subplots(1, max(1, len(robots)), figsize=(6 * max(1, len(robots)), 4), squeeze=False)
+    if not robots:
+        axes[0][0].text(0.5, 0.5, "no static-obstacle frames in this run", ha="center", va="center")
     for ax, robot in zip(axes[0], robots):
         d = df[(df["robot"] == robot) & (df["experiment"].isin(["static", "static_seeds"]))]
         for tag, mk in (("exact", "o"), ("linear", "x")):

@@ -1,5 +1,8 @@
 """Line-laser measurement tasks (the second paper's Tables 3-4) as typed, catalogued scenarios.
 
+(``cnn``: the CNN classification cases of Table 3 (small robot, 50) or Table 4 (wheelchair, 20),
+the paper's mix, through the shipped detector and the box-gated laser: benchmarks/cnn/cases.py.)
+
 One task is one group of frames that shares a robot rig and a protocol: a static box at a grid of
 distances in one lighting preset, randomised static boxes, U/T blocks, a moving two-wheeled robot,
 stair flights under one stair-laser pose, or the calibration of a robot's lasers. The per-robot
@@ -18,7 +21,7 @@ from pydantic import Field, ValidationError, model_validator
 from core.errors import WheelsimError
 from scenarios.model import CATALOGUE_DIR, _format_validation, _Model, read_yaml
 
-Kind = Literal["calibration", "static", "static_seeds", "u_block", "t_block", "dynamic", "stairs"]
+Kind = Literal["calibration", "static", "static_seeds", "u_block", "t_block", "dynamic", "stairs", "cnn"]
 
 
 class LaserTask(_Model):

@@ -22,3 +22,5 @@ tasks:
   - {id: dynamic_wheelchair, robot: wheelchair, kind: dynamic, row: dynamic, trials: 3, frames: 6}
   - {id: stairs_wheelchair_model, robot: wheelchair, kind: stairs, row: stairs, pose: model, count: 20}
   - {id: stairs_wheelchair_along_flight, robot: wheelchair, kind: stairs, row: stairs, pose: along_flight, count: 20}
+  - {id: cnn_mecanum_robot, robot: mecanum_robot, kind: cnn, row: cnn}
+  - {id: cnn_wheelchair, robot: wheelchair, kind: cnn, row: cnn}

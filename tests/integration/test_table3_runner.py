@@ -28,7 +28,7 @@ def _cat(tmp_path: Path, tasks=TASKS) -> Path:
 def test_the_builtin_catalogue_covers_both_robots_and_every_row():
     tasks = load_laser_catalogue()
     assert {t.robot for t in tasks} == {"mecanum_robot", "wheelchair"}
-    assert {t.row for t in tasks} == {"calibration", "static", "static_seeds", "ut", "dynamic", "stairs"}
+    assert {t.row for t in tasks} == {"calibration", "static", "static_seeds", "ut", "dynamic", "stairs", "cnn"}
     assert all(t.trials == 3 for t in tasks if t.kind in ("static", "u_block", "t_block", "dynamic"))
 
 
