@@ -46,8 +46,8 @@ from core.frame import invert_transform, transform_points
 from core.seeding import rng
 from perception.laser import (GREEN_532, STAIR_532, LinearLaserModel, ObstacleParams, Plane, PlaneCalibration,
                               StairParams, StripeParams, TargetView, calibrate_laser_plane, calibrate_linear_model,
-                              extract_stripe, measure_obstacles, measure_obstacles_linear, measure_stairs,
-                              measure_stairs_linear, triangulate)
+                              emitter_plane, extract_stripe, measure_obstacles, measure_obstacles_linear,
+                              measure_stairs, measure_stairs_linear, triangulate)
 from scenarios.laser import LaserTask
 
 #: The paper's values (seed 001, Tables 3 and 4). Units as printed.
@@ -121,8 +121,7 @@ class LaserCalibration:
 
 def true_plane_cam(rig, emitter: str) -> Plane:
     """The emitter's centre plane in the camera frame (from the rig geometry)."""
-    T_ce = invert_transform(rig.T_base_cam) @ rig.emitter(emitter).T_base_emitter
-    return Plane.from_point_normal(T_ce[:3, 3], T_ce[:3, 1], "cam")
+    return emitter_plane(rig.T_base_cam, rig.emitter(emitter).T_base_emitter)
 
 
 def _render_capture(scene, rng, camera, emitters, truth_rays=6001):

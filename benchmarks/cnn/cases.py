@@ -202,13 +202,14 @@ def cal_params(robot: str):
 def model_calibs(width: int = 640, height: int = 480) -> dict:
     """robot -> LaserCalib from the MJCF rig (the model's laser planes; calibrating them from
     board images is Table 3's subject, benchmarks/table3.py)."""
-    from benchmarks.table3 import true_plane_cam
+    from perception.laser import emitter_plane
     from perception.cnn.gated import LaserCalib
     from sim.cnn_scenes import low_res_rig
 
     out = {}
     for robot in ("mecanum_robot", "wheelchair"):
         rig = low_res_rig(robot, width, height)
-        out[robot] = LaserCalib(rig.intrinsics, true_plane_cam(rig, "laser"), rig.T_base_cam,
-                                true_plane_cam(rig, "stair_laser"))
+        out[robot] = LaserCalib(rig.intrinsics, emitter_plane(rig.T_base_cam, rig.emitter("laser").T_base_emitter),
+                                rig.T_base_cam,
+                                emitter_plane(rig.T_base_cam, rig.emitter("stair_laser").T_base_emitter))
     return out

@@ -17,7 +17,7 @@ This package re-exports the public names of all of them. See docs/laser.md.
 
 from perception.laser.calibration import (PlaneCalibration, TargetView, calibrate_laser_plane, target_from_chessboard,
                                           target_from_circle_grid)
-from perception.laser.geometry import LaserPoints, Plane, fit_plane, intersect_rays, pixel_rays, split_runs, to_base, \
+from perception.laser.geometry import LaserPoints, Plane, emitter_plane, fit_plane, intersect_rays, pixel_rays, split_runs, to_base, \
     triangulate
 from perception.laser.linear import LinearLaserModel, calibrate_linear_model, measure_obstacles_linear, \
     measure_stairs_linear
@@ -30,7 +30,7 @@ from perception.laser.stripe import GREEN_532, RED_650, STAIR_532, StripeParams,
 __all__ = [
     "GREEN_532", "RED_650", "STAIR_532", "StripeParams", "StripeProfile", "extract_stripe", "excess_hsv", "rgb_to_hsv_cv",
     "with_params",
-    "LaserPoints", "Plane", "fit_plane", "intersect_rays", "pixel_rays", "split_runs", "to_base", "triangulate",
+    "LaserPoints", "Plane", "emitter_plane", "fit_plane", "intersect_rays", "pixel_rays", "split_runs", "to_base", "triangulate",
     "PlaneCalibration", "TargetView", "calibrate_laser_plane", "target_from_chessboard", "target_from_circle_grid",
     "Obstacle", "ObstacleMeasurement", "ObstacleParams", "measure_obstacles",
     "StairMeasurement", "StairParams", "StairStep", "measure_stairs",

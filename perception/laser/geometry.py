@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 
 from core.errors import WheelsimError
-from core.frame import CameraIntrinsics
+from core.frame import CameraIntrinsics, invert_transform
 from perception.laser.stripe import StripeProfile
 
 __all__ = ["Plane", "LaserPoints", "pixel_rays", "intersect_rays", "triangulate", "fit_plane", "to_base", "split_runs"]
@@ -246,3 +246,10 @@ def split_runs(order_key: np.ndarray, pts: np.ndarray, seg: np.ndarray, max_gap:
     new = np.ones(pts.shape[0], dtype=bool)
     new[1:] = (seg[1:] != seg[:-1]) | (gap > max_gap)
     return np.cumsum(new) - 1
+
+
+def emitter_plane(T_base_cam: np.ndarray, T_base_emitter: np.ndarray) -> Plane:
+    """A line laser's sheet in the camera frame from the mount geometry: the plane through the
+    emitter's origin containing its x (fan) and z (beam) axes, i.e. with normal along its y axis."""
+    T_ce = invert_transform(np.asarray(T_base_cam, dtype=np.float64)) @ np.asarray(T_base_emitter, dtype=np.float64)
+    return Plane.from_point_normal(T_ce[:3, 3], T_ce[:3, 1], "cam")
