@@ -1,0 +1,35 @@
+"""``wheelsim table4``: the second paper's Table 4 (closed-loop course) by simulation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from core.errors import WheelsimError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("table4", help="run the paper's course closed-loop (perception -> A* -> follower) and write table4.md",
+                       description="Trials of the catalogued course (scenarios/catalogue/courses.yaml, default fig16) "
+                                   "with the laser and ramp detectors in the loop; optionally a randomised sweep. "
+                                   "Writes table4.md, episodes.csv and summary.json; resumes from episodes.csv.")
+    p.add_argument("--out", default="runs/table4", help="output directory (default runs/table4)")
+    p.add_argument("--course", default="fig16", help="course id (default fig16)")
+    p.add_argument("--trials", type=int, default=3, help="trials of the course (the paper: 3)")
+    p.add_argument("--sweep", type=int, default=0, help="randomised variants to run as well (issue: >= 50)")
+    p.add_argument("--seed", type=int, default=0, help="run seed")
+    p.add_argument("--max-wall-s", type=float, default=None, help="stop an episode after this much wall time")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from benchmarks.course.table4 import run_table4
+    from scenarios.course import course_by_id
+
+    if args.trials < 1 or args.sweep < 0:
+        raise WheelsimError(f"--trials: expected >= 1 and --sweep >= 0, got {args.trials} and {args.sweep}")
+    res = run_table4(Path(args.out), course_by_id(args.course), args.trials, args.seed, args.sweep, args.max_wall_s,
+                     progress=not args.no_progress)
+    print(res["markdown"].read_text().split("## Per trial")[0].rstrip())
+    print(f"\nreport: {res['markdown']}")
+    return 0

@@ -1,0 +1,295 @@
+"""One closed-loop episode: env observations -> perception -> costmap -> A* -> follower -> twist.
+
+The loop is the only place where the layers meet (sim does not import planner or perception):
+
+* every new laser image: stripe extraction (GREEN_532), exact triangulation on the calibrated laser
+  plane, obstacle measurement (perception.laser); obstacles become lethal boxes, lit floor
+  becomes free; the nearest obstacle drives the 360 mm stop rule (planner.follower);
+* every new depth frame: the ramp detector (perception.detect_ramps, corrected parameters); its
+  cleared cloud marks obstacles (points > 5 cm above the floor) and free floor, non-traversable
+  inclines become lethal;
+* the rolling costmap (20 m x 20 m at 5 cm, centred on the chair) is inflated, A* replans when the
+  path is blocked, when the follower asks, or once a second; the follower issues the twist.
+
+Poses come from the env's ``pose`` observation (noisy localisation stand-in) and the calibrated
+camera poses; truth is read from the env for scoring only (collisions, clearance, path length,
+the moment an obstacle enters the 360 mm range).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from core.frame import Frame
+from core.robot import WHEELCHAIR_DIMS
+from core.seeding import seed_sequence
+from perception import RampParams, detect_ramps
+from perception.laser import GREEN_532, Plane, extract_stripe, measure_obstacles, triangulate
+from planner.astar import AStarParams, AStarPlanner, Footprint
+from planner.costmap import Costmap, CostmapParams
+from planner.follower import FollowerParams, PathFollower
+from scenarios.course import Course
+from sim.env import EnvConfig, load
+from sim.laser import sheet_plane
+
+#: Collision rectangle used for truth clearance (no padding): models/wheelchair boxes and wheels.
+TRUTH_FOOTPRINT = Footprint.from_dims(WHEELCHAIR_DIMS, padding_m=0.0)
+
+
+def planar_T(pose) -> np.ndarray:
+    """4x4 world pose of the base from a planar ``[x, y, theta]`` (flat ground)."""
+    x, y, th = (float(v) for v in pose[:3])
+    c, s = math.cos(th), math.sin(th)
+    T = np.eye(4)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:2, 3] = (x, y)
+    return T
+
+
+def _rect_points(centre, half, yaw, n: int = 12) -> np.ndarray:
+    """(4n, 2) points on the boundary of a rotated rectangle."""
+    u = np.linspace(-1, 1, n, endpoint=False)
+    hx, hy = half
+    P = np.r_[np.c_[u * hx, np.full(n, hy)], np.c_[np.full(n, hx), -u * hy],
+              np.c_[-u * hx, np.full(n, -hy)], np.c_[np.full(n, -hx), u * hy]]
+    c, s = math.cos(yaw), math.sin(yaw)
+    return P @ np.array([[c, s], [-s, c]]) + np.asarray(centre)
+
+
+def obstacle_outlines(env, t: float) -> list[np.ndarray]:
+    """World boundary points (N, 2) of every static prop, the stair block and each mover at time t."""
+    sc = env.scene
+    out = [_rect_points(c, h, y) for c, h, y in sc.obstacle_boxes]
+    st = env.course.stairs
+    if st is not None:
+        ax = np.array([math.cos(st.yaw_rad), math.sin(st.yaw_rad)])
+        c = np.array([st.x_m, st.y_m]) + ax * st.length_m / 2
+        out.append(_rect_points(c, (st.length_m / 2, st.width_m / 2), st.yaw_rad))
+    for m in sc.movers:
+        x, y, _ = m.path.pose(t)
+        a = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+        out.append(np.c_[x + m.radius_m * np.cos(a), y + m.radius_m * np.sin(a)])
+    return out
+
+
+def truth_gaps(env, t: float, corridor_half_m: float) -> tuple[float, float]:
+    """(clearance, front gap) in m from the true pose: clearance = smallest distance from the
+    footprint rectangle to any obstacle outline point (outline points sampled every <= 5 cm-ish);
+    front gap = distance ahead of the footprint's front to the nearest outline point inside the
+    corridor |y| <= corridor_half_m (inf when none)."""
+    pose = env.true_pose()
+    fp = TRUTH_FOOTPRINT
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    clear, front = math.inf, math.inf
+    for P in obstacle_outlines(env, t):
+        d = P - pose[:2]
+        xb, yb = c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]
+        dx = np.maximum(np.maximum(fp.rear_m - xb, xb - fp.front_m), 0.0)
+        dy = np.maximum(np.abs(yb) - fp.half_width_m, 0.0)
+        clear = min(clear, float(np.min(np.hypot(dx, dy))))
+        ahead = (xb > fp.front_m) & (np.abs(yb) <= corridor_half_m)
+        if ahead.any():
+            front = min(front, float(np.min(xb[ahead] - fp.front_m)))
+    return clear, front
+
+
+def shortest_path_m(course: Course, env) -> float:
+    """Geodesic length from the start to the goal circle for the footprint on the true static map
+    (A*, no penalties; the lattice path minus the goal tolerance)."""
+    x0, y0, x1, y1 = course.extent_m
+    cm = Costmap(CostmapParams(width_m=x1 - x0, height_m=y1 - y0), (x0, y0))
+    for P in obstacle_outlines(env, 0.0)[:len(env.scene.obstacle_boxes) + (course.stairs is not None)]:
+        cm.fill_polygon(P, lethal=True)
+    cm.inflate()
+    plan = AStarPlanner(AStarParams(alpha=0.0, cost_weight=0.0, lateral_weight=0.0),
+                        Footprint.from_dims(WHEELCHAIR_DIMS, 0.0)).plan(cm, np.r_[course.start[:2], course.start_yaw_rad],
+                                                                        course.goal)
+    length = plan.length_m if plan.found else course.straight_line_m
+    return max(length - course.goal_tolerance_m, 0.0)  # the episode ends on entering the goal circle
+
+
+class Perception:
+    """The perception stack of the loop (laser obstacles, ramp detector) with its timings."""
+
+    def __init__(self, env):
+        self.T_base_laser = env.T_base_camera("laser")
+        self.T_base_depth = env.T_base_camera("depth")
+        T_cam_em = np.linalg.inv(self.T_base_laser) @ env.rig.laser.T_base_emitter
+        o, n = sheet_plane(T_cam_em)
+        off = float(n @ o)
+        self.plane = Plane(n if off >= 0 else -n, abs(off))
+        self.laser_intr = env.rig.intrinsics
+        self.depth_intr = env._depth_cam.intrinsics
+        self.ramp_params = RampParams.default()
+
+    def laser(self, img: np.ndarray):
+        """(ObstacleMeasurement, lit floor points (N, 2) base frame)."""
+        prof = extract_stripe(img, GREEN_532, expected_size=(self.laser_intr.width, self.laser_intr.height))
+        pts = triangulate(prof, self.laser_intr, self.plane, max_range=5.0)
+        meas = measure_obstacles(pts, self.T_base_laser)
+        if not pts.ok:
+            return meas, np.zeros((0, 2))
+        P = pts.points @ self.T_base_laser[:3, :3].T + self.T_base_laser[:3, 3]
+        floor = (P[:, 2] <= 0.012) & (P[:, 0] > 0)
+        return meas, P[floor, :2]
+
+    def depth(self, depth: np.ndarray, T_world_cam: np.ndarray, t: float):
+        return detect_ramps(Frame(depth=depth, intrinsics=self.depth_intr, T_world_cam=T_world_cam, timestamp=t),
+                            self.ramp_params)
+
+
+def _free_goal(planner: AStarPlanner, cm: Costmap, goal: np.ndarray) -> np.ndarray:
+    free = ~planner.blocked(cm).all(axis=0)
+    g = cm.world_to_cell(goal)[0]
+    if cm.inside(g)[0] and free[g[0], g[1]]:
+        return goal
+    cells = np.argwhere(free)
+    if len(cells) == 0:
+        return goal
+    k = int(np.argmin(np.hypot(cells[:, 0] - g[0], cells[:, 1] - g[1])))
+    return cm.cell_to_world(cells[k:k + 1])[0]
+
+
+def run_course_episode(course: Course, run_seed: int, trial: int, *, config: EnvConfig | None = None,
+                       astar: AStarParams | None = None, follower: FollowerParams | None = None,
+                       max_wall_s: float | None = None, record_trajectory: bool = False) -> dict:
+    """Run ``course`` closed-loop once and score it (one row of plain scalars).
+
+    Args:
+        course: the course.
+        run_seed: the run's seed; trial: trial index (the env seed is derived from both).
+        config: env rates and resolutions; astar, follower: planner parameters.
+        max_wall_s: stop (success False, ``end`` = "wall_limit") after this much wall time.
+        record_trajectory: add ``trajectory`` (list of (t, x, y, theta, mode)) to the row.
+
+    Returns:
+        A dict: course, trial, seed, success, end, course_time_s, collisions, min_clearance_m,
+        path_length_m, shortest_m, spl, stops, response_s (mean sim delay from entering 360 mm
+        to the first stop command, NaN when no event), response_compute_ms (perception+decision
+        wall time of those frames), response_total_ms, proc_ms_mean / proc_ms_p95 (perception per
+        laser frame), ramp_ms_mean (ramp detector per depth frame), plan_ms_mean/max, replans,
+        sim_s, wall_s, realtime_factor, stair_steps_climbed / stair_steps_total.
+    """
+    seed = int(seed_sequence(run_seed, course.id, trial).generate_state(1)[0] % (2**31))
+    env = load(course, seed=seed, config=config or EnvConfig())
+    ts = env.reset()
+    perc = Perception(env)
+    fp = FollowerParams() if follower is None else follower
+    pf = PathFollower(fp)
+    planner = AStarPlanner(astar or AStarParams(max_expansions=300_000))
+    cm = Costmap(CostmapParams())
+    goal = np.array(course.goal, dtype=np.float64)
+    plan, last_plan_t = None, -math.inf
+    last_laser_t, last_depth_t = -1.0, -1.0
+    proc, ramp_ms, plan_ms = [], [], []
+    pending_entry, responses, compute_ms = None, [], []
+    min_clear, path_len, stops = math.inf, 0.0, 0
+    prev_xy = env.true_pose()[:2]
+    traj = []
+    wall0 = time.perf_counter()
+    env_wall = 0.0
+    end = "running"
+    while True:
+        obs = ts.observation
+        t = float(obs["time"])
+        t_dec = time.perf_counter()
+        pose = np.asarray(obs["pose"], dtype=np.float64)
+        T_wb = planar_T(pose)
+        cm.roll_to(pose[:2])
+        obstacles = None
+        if float(obs["laser_time"]) > last_laser_t:
+            last_laser_t = float(obs["laser_time"])
+            t0 = time.perf_counter()
+            meas, floor = perc.laser(obs["laser_image"])
+            cm.update_laser_obstacles(meas, T_wb, floor)
+            obstacles = meas.obstacles if meas.ok else ()
+            proc.append(1e3 * (time.perf_counter() - t0))
+        if float(obs["depth_time"]) > last_depth_t:
+            last_depth_t = float(obs["depth_time"])
+            t0 = time.perf_counter()
+            res = perc.depth(obs["depth"], T_wb @ perc.T_base_depth, t)
+            cm.update_ramp_cloud(res, T_wb @ perc.T_base_depth)
+            ramp_ms.append(1e3 * (time.perf_counter() - t0))
+        cm.inflate()
+        local_goal = goal
+        rel = goal - pose[:2]
+        if np.linalg.norm(rel) > 9.0:
+            local_goal = pose[:2] + rel / np.linalg.norm(rel) * 9.0
+        need = plan is None or not plan.found or t - last_plan_t >= 1.0 or planner.path_blocked(cm, plan)
+        if need and pf.mode == "follow":
+            t0 = time.perf_counter()
+            plan = planner.plan(cm, pose, _free_goal(planner, cm, local_goal))
+            if plan.reason == "start_in_collision":  # clear the footprint (nav2's clear-around-robot)
+                cm.mark_box_base(T_wb, TRUTH_FOOTPRINT.rear_m, TRUTH_FOOTPRINT.front_m, -TRUTH_FOOTPRINT.half_width_m,
+                                 TRUTH_FOOTPRINT.half_width_m, lethal=False)
+                cm.inflate()
+                plan = planner.plan(cm, pose, _free_goal(planner, cm, local_goal))
+            plan_ms.append(1e3 * (time.perf_counter() - t0))
+            last_plan_t = t
+        blocked = planner.blocked(cm)
+
+        def collides(p, _b=blocked):
+            rc = cm.world_to_cell(p[:2])[0]
+            k = int(round((p[2] % (2 * math.pi)) / (2 * math.pi / planner.params.n_headings))) % planner.params.n_headings
+            return bool(cm.inside(rc)[0] and _b[k, rc[0], rc[1]])
+
+        cmd = pf.command(t, pose, plan.poses if plan is not None and plan.found else None, goal, obstacles, collides)
+        if cmd.replan:
+            plan = None
+        decision_ms = 1e3 * (time.perf_counter() - t_dec)
+        clear, front = truth_gaps(env, t, fp.corridor_half_m)
+        min_clear = min(min_clear, clear)
+        if front <= fp.stop_distance_m and pending_entry is None and pf.mode == "follow" and not cmd.avoidance_started:
+            pending_entry = t
+        if cmd.avoidance_started:
+            stops += 1
+            if pending_entry is not None:
+                responses.append(t - pending_entry)
+                compute_ms.append(decision_ms)
+            pending_entry = None
+        if front > fp.stop_distance_m + 0.1:
+            pending_entry = None
+        if record_trajectory:
+            tp = env.true_pose()
+            traj.append((t, float(tp[0]), float(tp[1]), float(tp[2]), cmd.mode))
+        t_env = time.perf_counter()
+        ts = env.step(cmd.twist.as_array())
+        env_wall += time.perf_counter() - t_env
+        xy = env.true_pose()[:2]
+        path_len += float(np.linalg.norm(xy - prev_xy))
+        prev_xy = xy
+        if ts.last():
+            end = env.events[-1][1] if env.events else "last"
+            break
+        if max_wall_s is not None and time.perf_counter() - wall0 > max_wall_s:
+            end = "wall_limit"
+            break
+    wall = time.perf_counter() - wall0
+    sim_t = env.time
+    success = end == "goal"
+    shortest = shortest_path_m(course, env)
+    spl = float(success) * shortest / max(path_len, shortest)
+    climbed_total = course.stairs.steps * 2 if course.stairs is not None and course.climb_stairs else 0
+    row = {"course": course.id, "trial": int(trial), "run_seed": int(run_seed), "env_seed": seed, "success": success,
+           "end": end, "course_time_s": sim_t, "collisions": int(env.collided), "min_clearance_m": min_clear,
+           "path_length_m": path_len, "shortest_m": shortest, "spl": spl, "stops": stops,
+           "response_s": float(np.mean(responses)) if responses else math.nan,
+           "response_compute_ms": float(np.mean(compute_ms)) if compute_ms else math.nan,
+           "response_total_ms": (1e3 * float(np.mean(responses)) + float(np.mean(compute_ms))) if responses else math.nan,
+           "n_response_events": len(responses),
+           "proc_ms_mean": float(np.mean(proc)) if proc else math.nan,
+           "proc_ms_p95": float(np.percentile(proc, 95)) if proc else math.nan,
+           "ramp_ms_mean": float(np.mean(ramp_ms)) if ramp_ms else math.nan,
+           "plan_ms_mean": float(np.mean(plan_ms)) if plan_ms else math.nan,
+           "plan_ms_max": float(np.max(plan_ms)) if plan_ms else math.nan, "replans": len(plan_ms),
+           "sim_s": sim_t, "wall_s": wall, "env_wall_s": env_wall,
+           "realtime_factor": sim_t / wall if wall > 0 else math.nan,
+           "stair_steps_total": climbed_total, "stair_steps_climbed": 0 if climbed_total else math.nan,
+           "lighting": course.lighting}
+    if record_trajectory:
+        row["trajectory"] = traj
+    env.close()
+    return row
