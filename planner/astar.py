@@ -39,6 +39,8 @@ import numpy as np
 from core.errors import WheelsimError
 from core.robot import WHEELCHAIR_DIMS, RobotDims
 
+HEURISTICS = {"euclidean": 1, "lattice": 2}
+
 #: (drow, dcol) translation moves: 8-neighbourhood plus the 8 knight moves.
 MOVES = np.array([(0, 1), (1, 0), (0, -1), (-1, 0), (1, 1), (1, -1), (-1, 1), (-1, -1),
                   (1, 2), (2, 1), (-1, 2), (-2, 1), (1, -2), (2, -1), (-1, -2), (-2, -1)], dtype=np.int64)
@@ -76,6 +78,11 @@ class AStarParams:
         cost_weight: multiplier of the costmap penalty (cost / 252 per metre).
         lateral_weight: extra cost per metre of travel at 90 deg to the heading (beyond the paper).
         max_expansions: give up after this many expansions (0 = no limit).
+        heuristic: "euclidean" (eq. 19, the paper) or "lattice": the exact obstacle-free cost on
+            this lattice (16-connected distance: knight and diagonal/straight moves of the cone
+            the goal lies in), which is >= the Euclidean distance, still admissible and consistent
+            (every step costs at least its length), and removes the ~3 % free-space gap that makes
+            eq. 19 expand a wide ellipse: same optimal cost, far fewer expansions.
     """
 
     alpha: float = 0.3
@@ -83,8 +90,11 @@ class AStarParams:
     cost_weight: float = 1.0
     lateral_weight: float = 0.5
     max_expansions: int = 0
+    heuristic: str = "euclidean"
 
     def __post_init__(self) -> None:
+        if self.heuristic not in HEURISTICS:
+            raise WheelsimError(f"AStarParams.heuristic: expected one of {', '.join(HEURISTICS)}, got {self.heuristic!r}")
         for name in ("alpha", "cost_weight", "lateral_weight"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
@@ -186,6 +196,22 @@ def _sift_down(hk, hv, n):
     hv[i] = val
 
 
+@numba.njit(cache=True, inline="always")
+def _h(kind, dr, dc, res):
+    """Heuristic for a cell offset: 0 none, 1 Euclidean (eq. 19), 2 free-space lattice distance."""
+    if kind == 0:
+        return 0.0
+    if kind == 1:
+        return math.hypot(dr, dc) * res
+    X = abs(dr)
+    Y = abs(dc)
+    if Y > X:
+        X, Y = Y, X
+    if 2 * Y <= X:  # cone between (1, 0) and (2, 1)
+        return (Y * 2.2360679774997896 + (X - 2 * Y)) * res
+    return ((X - Y) * 2.2360679774997896 + (2 * Y - X) * 1.4142135623730951) * res  # (2, 1) and (1, 1)
+
+
 @numba.njit(cache=True)
 def _reset(g, parent, closed, touched, nt):
     for i in range(nt):
@@ -214,8 +240,8 @@ def _search(blocked, cost, start, goal_rc, moves, length, lat, rot_cost, cost_we
     touched[0] = s
     nt = 1
     gr, gc = goal_rc[0], goal_rc[1]
-    hw = 1.0 + 1e-9 if use_heuristic else 0.0
-    hk[0] = math.hypot((gr - start[0]) * res, (gc - start[1]) * res) * hw
+    hw = 1.0 + 1e-9
+    hk[0] = _h(use_heuristic, gr - start[0], gc - start[1], res) * hw
     hv[0] = s
     n = 1
     exp = 0
@@ -280,7 +306,7 @@ def _search(blocked, cost, start, goal_rc, moves, length, lat, rot_cost, cost_we
                     nt += 1
                 g[v] = gv
                 parent[v] = u
-                hk[n] = gv + math.hypot((gr - rr) * res, (gc - cc) * res) * hw
+                hk[n] = gv + _h(use_heuristic, gr - rr, gc - cc, res) * hw
                 hv[n] = v
                 _sift_up(hk, hv, n)
                 n += 1
@@ -326,7 +352,8 @@ class AStarPlanner:
             costmap: the map (``cost`` must be inflated; ``lethal`` forbids footprint overlap).
             start_pose: (3,) world ``[x, y, theta]``.
             goal_xy: (2,) world goal position.
-            use_heuristic: False runs the same search as Dijkstra (h = 0), for comparison.
+            use_heuristic: False runs the same search as Dijkstra (h = 0), for comparison;
+                True uses ``params.heuristic``.
 
         Returns:
             The :class:`Plan`; not found with a reason when start or goal collide or no path exists.
@@ -359,7 +386,8 @@ class AStarPlanner:
         g, parent, closed, touched = self._workspace(blocked.size)
         goal_node, exp, touched, nt = _search(blocked, costmap.cost, start, g_rc.astype(np.int64), MOVES, length,
                                               lat, p.alpha * 2 * math.pi / K, p.cost_weight, p.lateral_weight,
-                                              costmap.resolution, p.max_expansions, use_heuristic,
+                                              costmap.resolution, p.max_expansions,
+                                              (HEURISTICS[p.heuristic] if use_heuristic else 0),
                                               g, parent, closed, touched)
         self._work = (g, parent, closed, touched)
         chain = []

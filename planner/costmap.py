@@ -61,8 +61,7 @@ class CostmapParams:
         width_m, height_m: extent of the rolling window (centred on the chair when rolled).
         inscribed_radius_m: r_inscribed of the inflation law (wheelchair footprint, see module doc).
         inflation_radius_m: beyond this distance from a lethal cell the cost is 0.
-        cost_scaling_factor: k of the inflation law, 1/m (nav2 default 3.0; 10 keeps the chair
-            off walls but lets it pass 1 m doorways, our choice).
+        cost_scaling_factor: k of the inflation law, 1/m (nav2 default 3.0).
         obstacle_min_height_m: points higher than this above the floor are obstacles.
         obstacle_max_height_m: points higher than this are ignored (overhangs the chair passes under).
         stairs_lethal: treat measured stair risers as obstacles (True for a chair that cannot climb).
@@ -73,7 +72,7 @@ class CostmapParams:
     height_m: float = 20.0
     inscribed_radius_m: float = inscribed_radius()
     inflation_radius_m: float = 1.0
-    cost_scaling_factor: float = 10.0
+    cost_scaling_factor: float = 3.0
     obstacle_min_height_m: float = 0.05
     obstacle_max_height_m: float = 1.8
     stairs_lethal: bool = True
@@ -119,6 +118,7 @@ class Costmap:
         self.lethal = np.zeros((self.ny, self.nx), dtype=bool)
         self.known = np.zeros((self.ny, self.nx), dtype=bool)
         self.cost = np.full((self.ny, self.nx), UNKNOWN, dtype=np.uint8)
+        self.distance = np.full((self.ny, self.nx), np.inf, dtype=np.float32)
         self.version = 0
 
     # ---------------------------------------------------------------- geometry
@@ -231,6 +231,34 @@ class Costmap:
             C = np.asarray(det.corners_cam, dtype=np.float64) @ T_world_cam[:3, :3].T + T_world_cam[:3, 3]
             self.fill_polygon(C[:, :2], lethal=True)
 
+    def gap_along(self, pose, footprint, direction_base, samples: int = 16) -> float:
+        """Distance (m) from the front of a rectangle footprint (``front_m``, ``rear_m``,
+        ``half_width_m`` in the base frame) to the nearest lethal cell, looking along the base-frame
+        unit ``direction_base`` (the side the chair moves to): the distance field sampled on the
+        footprint edge facing that way, minus the half-cell quantisation."""
+        d = np.asarray(direction_base, dtype=np.float64)
+        n = float(np.linalg.norm(d))
+        if n < 1e-9:
+            return math.inf
+        d = d / n
+        fp = footprint
+        u = np.linspace(-1.0, 1.0, samples)
+        edges = []
+        if d[0] > 0.3:
+            edges.append(np.c_[np.full(samples, fp.front_m), u * fp.half_width_m])
+        if d[0] < -0.3:
+            edges.append(np.c_[np.full(samples, fp.rear_m), u * fp.half_width_m])
+        if abs(d[1]) > 0.3:
+            edges.append(np.c_[np.linspace(fp.rear_m, fp.front_m, samples), np.full(samples, math.copysign(fp.half_width_m, d[1]))])
+        P = np.concatenate(edges)
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        W = P @ np.array([[c, s], [-s, c]]) + np.asarray(pose[:2])
+        rc = self.world_to_cell(W)
+        ok = self.inside(rc)
+        if not ok.any():
+            return math.inf
+        return max(float(self.distance[rc[ok, 0], rc[ok, 1]].min()) - 0.5 * self.resolution, 0.0)
+
     def fill_polygon(self, poly_xy: np.ndarray, lethal: bool = True) -> None:
         """Fill a world polygon (N, 2) with lethal (or free) cells."""
         rc = self.world_to_cell(poly_xy)
@@ -254,6 +282,7 @@ class Costmap:
             d = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * self.resolution
         else:
             d = np.full(self.lethal.shape, np.inf, dtype=np.float32)
+        self.distance = d  # (ny, nx) float32 m to the nearest lethal cell centre (inf when none)
         cost = inflation_cost(d, self.params)
         if not unknown_as_free:
             cost[~self.known & ~self.lethal] = UNKNOWN

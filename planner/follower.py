@@ -51,6 +51,7 @@ class FollowerParams:
         avoid_max_m: give up the manoeuvre (and replan) after this sideways travel.
         corridor_half_m: half-width of the chair's swept corridor (|y| in the base frame) that must
             be free of laser obstacles.
+        slow_gap_m: below this costmap gap the speed is scaled down linearly (to 30 % at the stop distance).
     """
 
     lookahead_m: float = 0.6
@@ -68,6 +69,7 @@ class FollowerParams:
     avoid_margin_m: float = 0.15
     avoid_max_m: float = 1.5
     corridor_half_m: float = 0.45
+    slow_gap_m: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -105,6 +107,7 @@ class PathFollower:
     _avoid_dir: float = 0.0
     _avoid_start: np.ndarray | None = None
     _clear_since: float = math.nan
+    _watch_src: str = "laser"
 
     def _cmd(self, tw: BodyTwist, mode: str, **kw) -> Command:
         return Command(tw, inverse_kinematics(self.geometry, tw), mode, **kw)
@@ -150,7 +153,7 @@ class PathFollower:
         return BodyTwist.from_array(tw)
 
     def command(self, t: float, pose: np.ndarray, path: np.ndarray | None, goal_xy, obstacles=None,
-                collides=None) -> Command:
+                collides=None, near_gap_m: float = math.inf) -> Command:
         """The twist for sim time ``t`` (s), estimated ``pose``, current ``path`` and laser obstacles.
 
         Args:
@@ -161,27 +164,37 @@ class PathFollower:
             obstacles: the laser's obstacles (``ObstacleMeasurement.obstacles``, base frame), or None
                 when no new laser frame arrived (the last decision stands).
             collides: optional predicate on a world pose (3,) for the eq. 20 look-ahead check.
+            near_gap_m: distance (m) from the footprint to the nearest costmap obstacle in the
+                direction of travel (all sensors; a collision monitor): within ``stop_distance_m``
+                it stops the chair like the laser rule, below ``slow_gap_m`` it scales speed down.
         """
         p = self.params
         gap, nearest = self._nearest_gap(obstacles) if obstacles is not None else (math.nan, None)
         if self.mode == "follow":
-            if gap <= p.stop_distance_m:
-                self.mode, self._t_mode, self._watch_d = "stop", t, gap
-                centre_y = 0.5 * (nearest.y_min_m + nearest.y_max_m)
+            if gap <= p.stop_distance_m or near_gap_m <= p.stop_distance_m:
+                self.mode, self._t_mode = "stop", t
+                self._watch_d = gap if gap <= p.stop_distance_m else near_gap_m
+                self._watch_src = "laser" if gap <= p.stop_distance_m else "map"
+                centre_y = 0.5 * (nearest.y_min_m + nearest.y_max_m) if self._watch_src == "laser" else 0.0
                 self._avoid_dir = -1.0 if centre_y > 0 else 1.0  # strafe away from its side
                 return self._cmd(BodyTwist(), "stop", avoidance_started=True)
             if path is None or len(path) == 0:
                 return self._cmd(BodyTwist(), "idle", replan=True)
-            return self._cmd(self.track(pose, path, goal_xy, collides), "follow")
+            tw = self.track(pose, path, goal_xy, collides)
+            if near_gap_m < p.slow_gap_m:
+                k = max((near_gap_m - p.stop_distance_m) / (p.slow_gap_m - p.stop_distance_m), 0.3)
+                tw = BodyTwist(tw.vx * k, tw.vy * k, tw.wz)
+            return self._cmd(tw, "follow")
         if self.mode == "stop":
-            if obstacles is not None and math.isfinite(gap) and abs(gap - self._watch_d) > p.moving_tol_m:
+            now = gap if self._watch_src == "laser" else near_gap_m
+            if (obstacles is not None or self._watch_src == "map") and abs(now - self._watch_d) > p.moving_tol_m:
                 self.mode, self._t_mode = "wait", t
             elif t - self._t_mode >= p.watch_s:
                 self.mode, self._t_mode, self._avoid_start = "avoid", t, pose[:2].copy()
                 self._clear_since = math.nan
             return self._cmd(BodyTwist(), "stop")
         if self.mode == "wait":
-            if obstacles is not None and not gap <= p.stop_distance_m + 0.1:
+            if obstacles is not None and not gap <= p.stop_distance_m + 0.1 and near_gap_m > p.stop_distance_m + 0.1:
                 self.mode = "follow"
                 return self._cmd(BodyTwist(), "wait", replan=True)
             if t - self._t_mode > p.wait_max_s:
@@ -190,8 +203,8 @@ class PathFollower:
             return self._cmd(BodyTwist(), "wait")
         # avoid: strafe until the corridor is clear, then a margin, then replan
         moved = float(np.linalg.norm(pose[:2] - self._avoid_start))
-        if obstacles is not None:
-            if math.isinf(gap) and math.isnan(self._clear_since):
+        if obstacles is not None or self._watch_src == "map":
+            if math.isinf(gap) and near_gap_m > p.stop_distance_m and math.isnan(self._clear_since):
                 self._clear_since = moved
         done = (not math.isnan(self._clear_since) and moved - self._clear_since >= p.avoid_margin_m) \
             or moved >= p.avoid_max_m

@@ -171,6 +171,10 @@ class CourseEnv(dm_env.Environment):
                            "pose_theta": _gauss(math.radians(0.5)), "gyro": _gauss(0.005), "accel": _gauss(0.05)}
 
     # ------------------------------------------------------------------ specs
+    def control_timestep(self) -> float:
+        """Seconds of sim time per :meth:`step` (dm_control's name)."""
+        return self.n_substeps * float(self.scene.model.opt.timestep)
+
     def action_spec(self) -> specs.BoundedArray:
         lim = np.asarray(self.config.max_twist, dtype=np.float64)
         return specs.BoundedArray((3,), np.float64, -lim, lim, name="body_twist")
@@ -362,7 +366,14 @@ def gymnasium_env(name: str = "fig16", seed: int = 0, config: EnvConfig | None =
     Needs the optional ``gym`` extra (shimmy 2.0.1, gymnasium 1.4.0, imageio 2.38.1).
     """
     try:
-        from shimmy import DmControlCompatibilityV0
+        from shimmy.dm_control_compatibility import DmControlCompatibilityV0, EnvType
     except ImportError as exc:  # pragma: no cover - depends on the optional extra
         raise WheelsimError(f"gymnasium_env: needs the 'gym' extra (pip install -e .[gym]): {exc}") from None
-    return DmControlCompatibilityV0(load(name, seed, config))
+
+    class _Compat(DmControlCompatibilityV0):
+        # shimmy recognises only composer / control.Environment; the type is used by its render()
+        # only (physics.render), which this env does not offer: observations carry the images.
+        def _find_env_type(self, env):
+            return EnvType.RL_CONTROL
+
+    return _Compat(load(name, seed, config))

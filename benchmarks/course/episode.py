@@ -179,7 +179,7 @@ def run_course_episode(course: Course, run_seed: int, trial: int, *, config: Env
     perc = Perception(env)
     fp = FollowerParams() if follower is None else follower
     pf = PathFollower(fp)
-    planner = AStarPlanner(astar or AStarParams(max_expansions=300_000))
+    planner = AStarPlanner(astar or AStarParams(max_expansions=150_000))
     cm = Costmap(CostmapParams())
     goal = np.array(course.goal, dtype=np.float64)
     plan, last_plan_t = None, -math.inf
@@ -236,7 +236,15 @@ def run_course_episode(course: Course, run_seed: int, trial: int, *, config: Env
             k = int(round((p[2] % (2 * math.pi)) / (2 * math.pi / planner.params.n_headings))) % planner.params.n_headings
             return bool(cm.inside(rc)[0] and _b[k, rc[0], rc[1]])
 
-        cmd = pf.command(t, pose, plan.poses if plan is not None and plan.found else None, goal, obstacles, collides)
+        path = plan.poses if plan is not None and plan.found else None
+        if path is not None and len(path) > 1:  # direction of travel: towards the path a look-ahead on
+            k = min(int(np.argmin(np.hypot(path[:, 0] - pose[0], path[:, 1] - pose[1]))) + 8, len(path) - 1)
+            off = path[k, :2] - pose[:2]
+            c, s_ = math.cos(pose[2]), math.sin(pose[2])
+            near_gap = cm.gap_along(pose, TRUTH_FOOTPRINT, (c * off[0] + s_ * off[1], -s_ * off[0] + c * off[1]))
+        else:
+            near_gap = math.inf
+        cmd = pf.command(t, pose, path, goal, obstacles, collides, near_gap_m=near_gap)
         if cmd.replan:
             plan = None
         decision_ms = 1e3 * (time.perf_counter() - t_dec)

@@ -13,8 +13,8 @@ courses:
     obstacles:
       - {kind: box, x_m: 3.5, y_m: 0.0, size_m: [0.5, 0.5, 0.6], colour: [0.62, 0.48, 0.30]}   # cardboard box
     movers:
-      # a person crossing the route at 0.6 m/s, pausing 2 s at each end
-      - {kind: human, waypoints: [[8.0, -2.5], [8.0, 2.5]], speed_mps: 0.6, pause_s: 2.0}
+      # a person walking into the route towards the chair (0.5 m/s), standing 6 s, walking back out
+      - {kind: human, waypoints: [[11.0, -3.0], [8.5, 0.0]], speed_mps: 0.5, pause_s: 6.0}
       # the small two-wheeled robot of the paper's dynamic-obstacle test, 0.3 m/s
       - {kind: two_wheel_robot, waypoints: [[11.0, 2.0], [11.0, -2.0]], speed_mps: 0.3, start_delay_s: 5.0}
     stairs: {x_m: 13.0, y_m: 0.0, steps: 3, riser_m: 0.06, tread_m: 0.30, landing_m: 1.2, width_m: 1.4}

@@ -57,8 +57,9 @@ def _reference_cost(cm: Costmap, planner: AStarPlanner, start, goal) -> float:
 def test_optimal_vs_dijkstra_on_random_maps(seed):
     cm = _random_map(seed)
     rng = np.random.default_rng(100 + seed)
-    planner = AStarPlanner(AStarParams(alpha=float(rng.uniform(0, 1)), lateral_weight=float(rng.uniform(0, 1))),
-                           Footprint(0.12, -0.08, 0.06))
+    heuristic = ("euclidean", "lattice")[seed % 2]
+    planner = AStarPlanner(AStarParams(alpha=float(rng.uniform(0, 1)), lateral_weight=float(rng.uniform(0, 1)),
+                                       heuristic=heuristic), Footprint(0.12, -0.08, 0.06))
     blocked_any = planner.blocked(cm).any(axis=0)
     free = np.argwhere(~blocked_any)
     a, b = free[rng.choice(len(free), 2, replace=False)]

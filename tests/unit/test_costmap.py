@@ -42,7 +42,7 @@ def test_inflate_distances_and_unknown():
     assert cost[r, c] == LETHAL
     assert cost[r, c - 2] == INSCRIBED  # 0.10 m away
     rf, cf = cm.world_to_cell([[0.125, 1.025]])[0]
-    assert cost[rf, cf] == 0  # 0.9 m away, inside 1 m: 252 exp(-10 * 0.7) = 0.2 -> 0
+    assert cost[rf, cf] == math.floor(252 * math.exp(-3.0 * (0.9 - 0.2)))  # 0.9 m away, inside 1 m
     assert cost[0, 0] == UNKNOWN
 
 
