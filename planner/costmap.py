@@ -231,11 +231,11 @@ class Costmap:
             C = np.asarray(det.corners_cam, dtype=np.float64) @ T_world_cam[:3, :3].T + T_world_cam[:3, 3]
             self.fill_polygon(C[:, :2], lethal=True)
 
-    def gap_along(self, pose, footprint, direction_base, samples: int = 16) -> float:
-        """Distance (m) from the front of a rectangle footprint (``front_m``, ``rear_m``,
-        ``half_width_m`` in the base frame) to the nearest lethal cell, looking along the base-frame
-        unit ``direction_base`` (the side the chair moves to): the distance field sampled on the
-        footprint edge facing that way, minus the half-cell quantisation."""
+    def gap_along(self, pose, footprint, direction_base, max_m: float = 1.5, samples: int = 16) -> float:
+        """Free travel (m) of a rectangle footprint (``front_m``, ``rear_m``, ``half_width_m`` in
+        the base frame) along the base-frame direction ``direction_base`` before its leading edge
+        meets a lethal cell: the edge facing that way is swept in half-cell steps up to ``max_m``
+        (inf when nothing is met). Only what lies in the swept path counts, not what passes beside."""
         d = np.asarray(direction_base, dtype=np.float64)
         n = float(np.linalg.norm(d))
         if n < 1e-9:
@@ -252,12 +252,15 @@ class Costmap:
             edges.append(np.c_[np.linspace(fp.rear_m, fp.front_m, samples), np.full(samples, math.copysign(fp.half_width_m, d[1]))])
         P = np.concatenate(edges)
         c, s = math.cos(pose[2]), math.sin(pose[2])
-        W = P @ np.array([[c, s], [-s, c]]) + np.asarray(pose[:2])
-        rc = self.world_to_cell(W)
+        R = np.array([[c, s], [-s, c]])
+        steps = np.arange(0.0, max_m + 1e-9, 0.5 * self.resolution)
+        Q = (P[None, :, :] + steps[:, None, None] * d[None, None, :]).reshape(-1, 2) @ R + np.asarray(pose[:2])
+        rc = self.world_to_cell(Q)
         ok = self.inside(rc)
-        if not ok.any():
-            return math.inf
-        return max(float(self.distance[rc[ok, 0], rc[ok, 1]].min()) - 0.5 * self.resolution, 0.0)
+        hit = np.zeros(len(Q), dtype=bool)
+        hit[ok] = self.lethal[rc[ok, 0], rc[ok, 1]]
+        hit = hit.reshape(len(steps), -1).any(axis=1)
+        return float(steps[np.argmax(hit)]) if hit.any() else math.inf
 
     def fill_polygon(self, poly_xy: np.ndarray, lethal: bool = True) -> None:
         """Fill a world polygon (N, 2) with lethal (or free) cells."""

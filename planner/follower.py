@@ -63,8 +63,8 @@ class FollowerParams:
     stop_distance_m: float = 0.36
     front_x_m: float = WHEELCHAIR_DIMS.front_x_m
     watch_s: float = 0.4
-    moving_tol_m: float = 0.05
-    wait_max_s: float = 8.0
+    moving_tol_m: float = 0.10
+    wait_max_s: float = 5.0
     avoid_speed: float = 0.3
     avoid_margin_m: float = 0.15
     avoid_max_m: float = 1.5
@@ -164,9 +164,10 @@ class PathFollower:
             obstacles: the laser's obstacles (``ObstacleMeasurement.obstacles``, base frame), or None
                 when no new laser frame arrived (the last decision stands).
             collides: optional predicate on a world pose (3,) for the eq. 20 look-ahead check.
-            near_gap_m: distance (m) from the footprint to the nearest costmap obstacle in the
-                direction of travel (all sensors; a collision monitor): within ``stop_distance_m``
-                it stops the chair like the laser rule, below ``slow_gap_m`` it scales speed down.
+            near_gap_m: free travel (m) of the footprint towards the direction of travel before it
+                meets a costmap obstacle (all sensors; a collision monitor,
+                :meth:`planner.costmap.Costmap.gap_along`): within ``stop_distance_m`` it stops the
+                chair like the laser rule, below ``slow_gap_m`` it scales speed down.
         """
         p = self.params
         gap, nearest = self._nearest_gap(obstacles) if obstacles is not None else (math.nan, None)

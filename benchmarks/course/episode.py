@@ -179,7 +179,7 @@ def run_course_episode(course: Course, run_seed: int, trial: int, *, config: Env
     perc = Perception(env)
     fp = FollowerParams() if follower is None else follower
     pf = PathFollower(fp)
-    planner = AStarPlanner(astar or AStarParams(max_expansions=150_000))
+    planner = AStarPlanner(astar or AStarParams(max_expansions=150_000), Footprint.from_dims(WHEELCHAIR_DIMS, padding_m=0.10))
     cm = Costmap(CostmapParams())
     goal = np.array(course.goal, dtype=np.float64)
     plan, last_plan_t = None, -math.inf

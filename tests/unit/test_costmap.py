@@ -94,3 +94,16 @@ def test_load_rejects_other_modes(tmp_path):
         load_map_server(tmp_path / "m.yaml")
     with pytest.raises(WheelsimError, match="not found"):
         load_map_server(tmp_path / "missing.yaml")
+
+
+def test_gap_along_counts_only_the_swept_path():
+    from planner.astar import Footprint
+
+    cm = Costmap(CostmapParams(width_m=6.0, height_m=6.0), origin_xy=(-3.0, -3.0))
+    cm.mark_lethal(np.c_[np.full(20, 1.5), np.linspace(-0.2, 0.2, 20)])  # a thin wall 1.5 m ahead
+    cm.mark_lethal(np.c_[np.linspace(-0.5, 0.5, 20), np.full(20, 0.8)])  # a wall 0.8 m to the left
+    fp = Footprint(0.55, -0.36, 0.33)
+    assert cm.gap_along((0.0, 0.0, 0.0), fp, (1.0, 0.0)) == pytest.approx(1.5 - 0.55, abs=0.05)
+    assert cm.gap_along((0.0, 0.0, 0.0), fp, (0.0, 1.0)) == pytest.approx(0.8 - 0.33, abs=0.05)
+    assert cm.gap_along((0.0, 0.0, 0.0), fp, (0.0, -1.0)) == math.inf
+    assert cm.gap_along((0.0, 0.0, math.pi), fp, (1.0, 0.0)) == math.inf  # facing away from the wall
