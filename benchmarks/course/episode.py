@@ -244,14 +244,16 @@ def run_course_episode(course: Course, run_seed: int, trial: int, *, config: Env
             near_gap = cm.gap_along(pose, TRUTH_FOOTPRINT, (c * off[0] + s_ * off[1], -s_ * off[0] + c * off[1]))
         else:
             near_gap = math.inf
+        t_truth = time.perf_counter()  # truth scoring is not part of the decision latency
+        clear, front = truth_gaps(env, t, fp.corridor_half_m)
+        min_clear = min(min_clear, clear)
+        if front <= fp.stop_distance_m and pending_entry is None and pf.mode == "follow":
+            pending_entry = t  # the obstacle entered the 360 mm range at (or before) this observation
+        t_dec += time.perf_counter() - t_truth
         cmd = pf.command(t, pose, path, goal, obstacles, collides, near_gap_m=near_gap)
         if cmd.replan:
             plan = None
         decision_ms = 1e3 * (time.perf_counter() - t_dec)
-        clear, front = truth_gaps(env, t, fp.corridor_half_m)
-        min_clear = min(min_clear, clear)
-        if front <= fp.stop_distance_m and pending_entry is None and pf.mode == "follow" and not cmd.avoidance_started:
-            pending_entry = t
         if cmd.avoidance_started:
             stops += 1
             if pending_entry is not None:
