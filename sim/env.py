@@ -241,6 +241,7 @@ class CourseEnv(dm_env.Environment):
         self._prev_dist = self._goal_dist()
         self.events = []
         self.collided = False
+        self.collision_with = ""
         self._obs = {}
         self._sense(force=True)
         self._reset_next = False
@@ -279,7 +280,7 @@ class CourseEnv(dm_env.Environment):
         p = self.true_pose()
         if collision:
             self.collided = True
-            self.events.append((t, "collision"))
+            self.events.append((t, "collision"))  # partner geom: self.collision_with
             self._reset_next = True
             return dm_env.termination(reward - 10.0, obs)
         if dist <= self.course.goal_tolerance_m:
@@ -307,7 +308,13 @@ class CourseEnv(dm_env.Environment):
             return False
         g = d.contact.geom[:d.ncon]
         a, b = g[:, 0], g[:, 1]
-        return bool(np.any((self._chair[a] & self._blocking[b]) | (self._chair[b] & self._blocking[a])))
+        hit = (self._chair[a] & self._blocking[b]) | (self._chair[b] & self._blocking[a])
+        if not hit.any():
+            return False
+        i = int(np.flatnonzero(hit)[0])
+        other = b[i] if self._chair[a[i]] else a[i]
+        self.collision_with = self.scene.model.geom(int(other)).name
+        return True
 
     def _dead_reckon(self, wheel_speeds: np.ndarray) -> None:
         w = wheel_speeds

@@ -59,12 +59,13 @@ def _rect_points(centre, half, yaw, n: int = 12) -> np.ndarray:
     return P @ np.array([[c, s], [-s, c]]) + np.asarray(centre)
 
 
-def obstacle_outlines(env, t: float) -> list[np.ndarray]:
-    """World boundary points (N, 2) of every static prop, the stair block and each mover at time t."""
+def obstacle_outlines(env, t: float, stairs: bool = True) -> list[np.ndarray]:
+    """World boundary points (N, 2) of every static prop, the stair block (when ``stairs``) and each
+    mover at time t."""
     sc = env.scene
     out = [_rect_points(c, h, y) for c, h, y in sc.obstacle_boxes]
     st = env.course.stairs
-    if st is not None:
+    if st is not None and stairs:
         ax = np.array([math.cos(st.yaw_rad), math.sin(st.yaw_rad)])
         c = np.array([st.x_m, st.y_m]) + ax * st.length_m / 2
         out.append(_rect_points(c, (st.length_m / 2, st.width_m / 2), st.yaw_rad))
@@ -77,14 +78,17 @@ def obstacle_outlines(env, t: float) -> list[np.ndarray]:
 
 def truth_gaps(env, t: float, corridor_half_m: float) -> tuple[float, float]:
     """(clearance, front gap) in m from the true pose: clearance = smallest distance from the
-    footprint rectangle to any obstacle outline point (outline points sampled every <= 5 cm-ish);
+    footprint rectangle (wheels included, no padding) to any obstacle or mover outline point
+    (2-D, conservative: the human is a 0.25 m circle, the small robot 0.17 m; the stair block is
+    left out because a 2-D outline cannot tell a 6 cm step edge the footrest passes over from a
+    contact; stair contacts are counted as collisions by the physics);
     front gap = distance ahead of the footprint's front to the nearest outline point inside the
     corridor |y| <= corridor_half_m (inf when none)."""
     pose = env.true_pose()
     fp = TRUTH_FOOTPRINT
     c, s = math.cos(pose[2]), math.sin(pose[2])
     clear, front = math.inf, math.inf
-    for P in obstacle_outlines(env, t):
+    for P in obstacle_outlines(env, t, stairs=False):
         d = P - pose[:2]
         xb, yb = c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]
         dx = np.maximum(np.maximum(fp.rear_m - xb, xb - fp.front_m), 0.0)
@@ -284,7 +288,8 @@ def run_course_episode(course: Course, run_seed: int, trial: int, *, config: Env
     spl = float(success) * shortest / max(path_len, shortest)
     climbed_total = course.stairs.steps * 2 if course.stairs is not None and course.climb_stairs else 0
     row = {"course": course.id, "trial": int(trial), "run_seed": int(run_seed), "env_seed": seed, "success": success,
-           "end": end, "course_time_s": sim_t, "collisions": int(env.collided), "min_clearance_m": min_clear,
+           "end": end, "course_time_s": sim_t, "collisions": int(env.collided),
+           "collision_with": env.collision_with, "min_clearance_m": min_clear,
            "path_length_m": path_len, "shortest_m": shortest, "spl": spl, "stops": stops,
            "response_s": float(np.mean(responses)) if responses else math.nan,
            "response_compute_ms": float(np.mean(compute_ms)) if compute_ms else math.nan,
