@@ -13,6 +13,7 @@ _EXPORTS = {
     "FrameTruth": "sim.truth", "frame_truth": "sim.truth", "visible_ramp": "sim.truth",
     "RampTruth": "sim.props", "StairTruth": "sim.props", "ObstacleTruth": "sim.props",
     "MecanumDrive": "sim.mecanum",
+    "load": "sim.env", "names": "sim.env",
 }
 __all__ = sorted(_EXPORTS)
 
