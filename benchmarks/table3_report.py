@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from benchmarks.table3 import LIGHTING
+from benchmarks.table3_calibration import LIGHTING
 
 def _cm(x: float) -> str:
     return "n/a" if x is None or not math.isfinite(x) else f"{100 * x:.2f} cm"

@@ -44,7 +44,7 @@ def main(argv: list[str]) -> int:
     import cv2
 
     cv2.setNumThreads(1)
-    from benchmarks.table3 import ROBOT_SETUP, true_plane_cam
+    from benchmarks.table3_calibration import ROBOT_SETUP, true_plane_cam
     from perception.laser import triangulate
     from perception.laser import measure_obstacles, measure_stairs
     from perception.laser import GREEN_532, STAIR_532, extract_stripe

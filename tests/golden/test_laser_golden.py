@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from benchmarks.table3 import calibrate, true_plane_cam
+from benchmarks.table3_calibration import calibrate, true_plane_cam
 from perception.laser import (GREEN_532, STAIR_532, extract_stripe, measure_obstacles, measure_obstacles_linear,
                               measure_stairs, measure_stairs_linear, obstacles_from_image, stairs_from_image,
                               triangulate)

@@ -15,7 +15,7 @@ from core.errors import WheelsimError
 
 @pytest.fixture(scope="module")
 def laser_frame():
-    from benchmarks.table3 import true_plane_cam
+    from benchmarks.table3_calibration import true_plane_cam
     from scenarios.model import ObstacleSpec
     from sim.laser import LaserCamera
     from sim.laser_scene import build_laser_scene, capture, load_rig
