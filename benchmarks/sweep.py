@@ -112,7 +112,8 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False, sinks
         params = cfg.detector_params()
         noise = None
         if cfg.noise and s.sensor.noise:
-            noise = DepthNoise(intr, params_for_condition(s.condition), noise_bank_seed(cfg.run_seed, s.id))
+            noise = DepthNoise(intr, params_for_condition(s.condition), noise_bank_seed(cfg.run_seed, s.id),
+                               stages=s.sensor.noise_stages)
         renderer = Renderer(scene.model, intr.width, intr.height)
         model_hash = scene.model_hash()
         t_reference = reference_seconds(repeats=3)  # the speed gate's yardstick, timed beside the frames

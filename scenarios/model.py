@@ -162,8 +162,19 @@ class ViewpointSpec(_Model):
         return math.radians(self.offset_angle_deg)
 
 
+#: The depth sensor's corruptor stages in physical order (implemented in sim/sensors.py: STAGES;
+#: a test keeps the two lists equal).
+NOISE_STAGES = ("range_gate", "projector_shadow", "edge_dropout", "incidence_dropout", "dark_dropout",
+                "sunlight_dropout", "lateral_noise", "axial_noise", "disparity_quantise")
+NoiseStage = Literal[NOISE_STAGES]
+
+
 class SensorSpec(_Model):
-    """RGB-D camera mount on the chair (base frame: x forward, y left, z up, origin at ground)."""
+    """RGB-D camera mount on the chair (base frame: x forward, y left, z up, origin at ground).
+
+    ``noise_stages``: the depth corruptors to apply, in order (None: all of ``NOISE_STAGES``); leave
+    a name out to switch that stage off (e.g. an ablation without sunlight).
+    """
 
     preset: Literal["xtion_pro"] = "xtion_pro"
     width: int = Field(640, ge=16, le=4096)
@@ -174,6 +185,13 @@ class SensorSpec(_Model):
     mount_z_m: float = Field(1.00, gt=0.1, le=2.5)
     pitch_deg: float = Field(25.0, ge=-10.0, le=90.0, description="downward pitch of the optical axis")
     noise: bool = True
+    noise_stages: tuple[NoiseStage, ...] | None = Field(None, max_length=len(NOISE_STAGES))
+
+    @model_validator(mode="after")
+    def _stages_once(self):
+        if self.noise_stages is not None and len(set(self.noise_stages)) != len(self.noise_stages):
+            raise ValueError(f"noise_stages: each stage at most once, got {list(self.noise_stages)}")
+        return self
 
     @property
     def pitch_rad(self) -> float:

@@ -180,3 +180,20 @@ def test_an_unknown_gl_backend_is_a_clear_error(monkeypatch, capsys):
     monkeypatch.setenv("MUJOCO_GL", "no_such_backend")
     assert main(["table1"]) == 2
     assert "MUJOCO_GL='no_such_backend'" in capsys.readouterr().err
+
+
+def test_a_scenario_switches_a_noise_stage_off():
+    from scenarios.model import NOISE_STAGES
+    import benchmarks.sweep as sw
+    from sim.sensors import STAGES
+
+    assert NOISE_STAGES == tuple(STAGES)  # the scenario vocabulary names the sensor's stages
+    cat = {s.id: s for s in load_catalogue(catalogue_path("table1"))}
+    noon = cat["t1_r11_outdoor_asc_0_2.5"].model_copy(update={"frames": 1})
+    no_sun = noon.model_copy(update={"sensor": noon.sensor.model_copy(
+        update={"noise_stages": tuple(n for n in NOISE_STAGES if n != "sunlight_dropout")})})
+    cfg = SweepConfig(scenarios=(noon, no_sun))
+    a, _ = sw.run_scenario(noon, cfg)
+    b, _ = sw.run_scenario(no_sun, cfg)
+    assert b[0]["valid_depth_frac"] > a[0]["valid_depth_frac"] + 0.05   # noon sun drops returns
+    assert cfg.key_payload(noon) != cfg.key_payload(no_sun)              # and the cache tells them apart
