@@ -8,11 +8,11 @@ import math
 import os
 from pathlib import Path
 import platform
-import subprocess
 
 import numpy as np
 import pandas as pd
 
+from benchmarks.machine import cpu_model, git_commit
 from benchmarks.scoring import DIAGNOSTIC, REASONS, USED_IN_MATCH
 from core.errors import WheelsimError
 from scenarios.model import Scenario
@@ -284,27 +284,6 @@ def plots(path_dir: Path, t: pd.DataFrame) -> list[Path]:
     return out
 
 
-def _git_commit() -> str:
-    try:
-        here = Path(__file__).resolve().parents[1]
-        c = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here, capture_output=True,
-                               text=True, timeout=10).stdout.strip()
-        return c + ("-dirty" if dirty else "") if c else "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
-def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def manifest(cfg, df: pd.DataFrame, timing: dict) -> dict:
     pkgs = {}
     for p in ("wheelsim", "mujoco", "numpy", "open3d", "opencv-python-headless", "pandas", "pyarrow", "scipy", "rerun-sdk", "torch"):
@@ -314,11 +293,11 @@ def manifest(cfg, df: pd.DataFrame, timing: dict) -> dict:
             pkgs[p] = None
     hashes = df.dropna(subset=["model_hash"]).groupby("scenario_id")["model_hash"].first().to_dict() if "model_hash" in df else {}
     return {
-        "git_commit": _git_commit(), "packages": pkgs, "python": platform.python_version(),
+        "git_commit": git_commit(), "packages": pkgs, "python": platform.python_version(),
         "run_seed": cfg.run_seed, "frames_scale": cfg.frames_scale, "seed_rule": "SeedSequence([run_seed, crc32(id), frame])",
         "detector": cfg.detector, "detector_params": cfg.detector_params().to_dict(), "scoring_rules": cfg.rules.to_dict(),
         "scenarios": [s.id for s in cfg.scenarios], "model_hashes": hashes,
-        "gl_backend": os.environ.get("MUJOCO_GL", ""), "cpu": _cpu(), "cores": os.cpu_count(),
+        "gl_backend": os.environ.get("MUJOCO_GL", ""), "cpu": cpu_model(), "cores": os.cpu_count(),
         "workers": cfg.workers, "timing": timing, "experiment": "table1", "speed": speed_figures(df),
     }
 

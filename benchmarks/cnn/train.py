@@ -32,17 +32,6 @@ from core.seeding import rng as seeded_rng
 STRIDE = 8
 
 
-def git_commit() -> str:
-    """The repository's HEAD commit ("unknown" outside a git checkout)."""
-    import subprocess
-
-    try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
-                              cwd=Path(__file__).resolve().parents[2]).stdout.strip()
-    except Exception:  # noqa: BLE001
-        return "unknown"
-
-
 def build_targets(boxes: list[np.ndarray], classes: list[np.ndarray], grid: tuple[int, int]) -> tuple[np.ndarray, ...]:
     """Per-image cell targets: obj (B, Hc, Wc) float32, cls (B, Hc, Wc) int64 (-1 = none),
     ltrb (B, 4, Hc, Wc) float32 in cell units, and the matched boxes (B, 4, Hc, Wc) in pixels."""

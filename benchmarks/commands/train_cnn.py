@@ -63,7 +63,8 @@ def run(args) -> int:
 
     from benchmarks.cnn.data import HEIGHT, WIDTH, generate
     from benchmarks.cnn.evaluate import FIXED_TEST, evaluate_set, fixed_test_metrics
-    from benchmarks.cnn.train import export_onnx, git_commit, train
+    from benchmarks.cnn.train import export_onnx, train
+    from benchmarks.machine import git_commit
     from perception.cnn.infer import Detector
     from perception.cnn.records import CLASSES
 

@@ -23,33 +23,15 @@ import contextlib
 import io
 import json
 import os
-import platform
-import subprocess
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+from benchmarks.machine import cpu_model, git_commit
+
 GOAL_RATIO = 0.90
-
-
-def _commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10,
-                              cwd=Path(__file__).resolve().parent).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return ""
-
-
-def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor()
 
 
 def make_bag(path: Path, scenario_id: str, n_frames: int, repeat: int, fmt: str | None, seed: int):
@@ -146,7 +128,7 @@ def main(argv: list[str]) -> int:
     ratio = stm_hz / det_hz
     ratio_wall = (n / min(stm_w)) / (n / min(det_w))
     res = {
-        "bench": "bag", "commit": _commit(), "cpu": _cpu(), "cpus": os.cpu_count(), "load_avg": list(os.getloadavg()),
+        "bench": "bag", "commit": git_commit(), "cpu": cpu_model(), "cpus": os.cpu_count(), "load_avg": list(os.getloadavg()),
         "scenario": a.scenario, "format": a.format, "messages": n, "distinct_frames": a.frames, "bag_bytes": size,
         "bag_write_s": made, "detector_cpu_s": det, "stream_cpu_s": stm, "detector_wall_s": det_w,
         "stream_wall_s": stm_w, "detector_hz": det_hz, "stream_hz": stm_hz, "ratio": ratio, "ratio_wall": ratio_wall, "goal_ratio": GOAL_RATIO, "goal_met": ratio >= GOAL_RATIO,

@@ -17,10 +17,11 @@ import argparse
 import json
 import os
 from pathlib import Path
-import platform
 import time
 
 import numpy as np
+
+from benchmarks.machine import cpu_model, git_commit
 
 
 def _times(fn, n: int) -> np.ndarray:
@@ -34,16 +35,6 @@ def _times(fn, n: int) -> np.ndarray:
     return out
 
 
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(prog="wheelsim bench cnn")
     ap.add_argument("--repeats", type=int, default=200)
@@ -55,7 +46,6 @@ def main(argv: list[str]) -> int:
 
     cv2.setNumThreads(1)
     from benchmarks.cnn.cases import FULL, cal_params, model_calibs
-    from benchmarks.cnn.train import git_commit
     from perception.cnn.gated import GateParams, gated_measure
     from perception.cnn.infer import Detector, preprocess
     from sim.cnn_scenes import FrameConfig, Placement, PoolScene
@@ -78,7 +68,7 @@ def main(argv: list[str]) -> int:
     g = gated_measure(img, res, cal, gp)
     load = os.getloadavg()
     figs = {}
-    print(f"wheelsim bench cnn: {_cpu_model()}, 1 thread, load average {load[0]:.2f} on {os.cpu_count()} cores")
+    print(f"wheelsim bench cnn: {cpu_model()}, 1 thread, load average {load[0]:.2f} on {os.cpu_count()} cores")
     print(f"  frame: {len(res.detections)} detections "
           f"({', '.join(f'{d.cls} {d.score:.2f}' for d in res.detections)}), "
           f"{sum(o.measured for o in g.obstacles)} measured by the gated laser")
@@ -95,7 +85,7 @@ def main(argv: list[str]) -> int:
           f"pipeline <= 10 ms (CPU): {'met' if ok_pipe else 'NOT met'}; paper: 45 ms small robot / 50 ms wheelchair")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"bench": "cnn", "commit": git_commit(), "cpu": _cpu_model(), "load_average": load,
+    out.write_text(json.dumps({"bench": "cnn", "commit": git_commit(), "cpu": cpu_model(), "load_average": load,
                                "threads": 1, "figures": figs, "goals_met": {"inference": ok_inf, "pipeline": ok_pipe}},
                               indent=1))
     print(f"  written {out}")

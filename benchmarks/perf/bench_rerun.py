@@ -24,13 +24,13 @@ import argparse
 import json
 import os
 from pathlib import Path
-import platform
 import resource
 import shutil
 import statistics
-import subprocess
 import tempfile
 import time
+
+from benchmarks.machine import machine
 
 #: The quick Table I sweep (``wheelsim table1``'s defaults: 3 of 15 and 6 of 30 frames per row).
 QUICK_CATALOGUES = ("table1", "negatives")
@@ -64,18 +64,6 @@ def _cpu_s() -> float:
     return t
 
 
-def _machine() -> dict:
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                            cwd=Path(__file__).resolve().parent).stdout.strip()
-    cpu = platform.processor() or platform.machine()
-    try:
-        cpu = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                   if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    return {"commit": commit or "unknown", "cpu": cpu, "cores": os.cpu_count(), "load_avg": list(os.getloadavg())}
-
-
 def config(args):
     """The sweep's configuration from the arguments (recording off)."""
     from core.errors import WheelsimError
@@ -103,7 +91,7 @@ def main(argv: list[str]) -> int:
     from benchmarks.viz.schema import OUTCOME_LOG
 
     base = config(args)
-    before = _machine()
+    before = machine()
     root = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="wheelsim_bench_rerun_"))
     root.mkdir(parents=True, exist_ok=True)
     only_failures = args.rerun_only == "failures"
