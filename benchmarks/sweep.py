@@ -26,10 +26,8 @@ from benchmarks.eval.speed import reference_seconds
 from benchmarks.runner import SetupFailure, error_rows, run
 from benchmarks.scoring import ScoringRules, evaluate_frame
 from benchmarks.sinks import FrameRecord
-from core.seeding import frame_seed, noise_bank_seed
 from scenarios.model import Scenario
 
-FRAME_RATE_HZ = 30.0
 #: Wall-clock columns: kept out of records.parquet (which must be identical across runs).
 TIMING_COLUMNS = ("t_render_s", "t_noise_s", "t_detect_s", "t_score_s", "t_reference_s")
 
@@ -99,9 +97,9 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False, sinks
         SetupFailure: the scene, the sensor or the renderer could not be made.
     """
     from perception import detect_ramps
+    from sim.frames import depth_noise_for, sense_frame
     from sim.render import Renderer
-    from sim.scene import build_scene, place_chair, set_time, viewpoint_pose
-    from sim.sensors import DepthNoise, capture, params_for_condition
+    from sim.scene import build_scene
     from sim.truth import frame_truth
 
     n = cfg.frames_for(s)
@@ -110,10 +108,7 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False, sinks
         scene = build_scene(s)
         intr = scene.intrinsics
         params = cfg.detector_params()
-        noise = None
-        if cfg.noise and s.sensor.noise:
-            noise = DepthNoise(intr, params_for_condition(s.condition), noise_bank_seed(cfg.run_seed, s.id),
-                               stages=s.sensor.noise_stages)
+        noise = depth_noise_for(s, intr, cfg.run_seed) if cfg.noise else None
         renderer = Renderer(scene.model, intr.width, intr.height)
         model_hash = scene.model_hash()
         t_reference = reference_seconds(repeats=3)  # the speed gate's yardstick, timed beside the frames
@@ -134,15 +129,7 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False, sinks
                 opened.append(sink)
         for i in range(n):
             try:
-                pose_rng, noise_rng = (np.random.default_rng(c) for c in frame_seed(cfg.run_seed, s.id, i).spawn(2))
-                t0 = time.perf_counter()
-                set_time(scene, i / FRAME_RATE_HZ)
-                place_chair(scene, *viewpoint_pose(scene, pose_rng))
-                clean = capture(scene, renderer, noise_rng, None, frame_index=i)
-                t1 = time.perf_counter()
-                depth = noise(clean.depth, noise_rng, rgb=clean.rgb) if noise is not None else clean.depth
-                frame = type(clean)(depth=depth, intrinsics=intr, T_world_cam=clean.T_world_cam,
-                                    timestamp=clean.timestamp, rgb=clean.rgb, frame_index=i, source=s.id)
+                frame, clean, t_render, t_noise = sense_frame(scene, renderer, noise, cfg.run_seed, s.id, i)
                 t2 = time.perf_counter()
                 result = detect_ramps(frame, params)
                 t3 = time.perf_counter()
@@ -154,8 +141,8 @@ def run_scenario(s: Scenario, cfg: SweepConfig, keep_frames: bool = False, sinks
                 rows.append({
                     "scenario_id": s.id, "frame_index": i, "model_hash": model_hash, **sc.to_dict(),
                     "reason": result.reason or "", "range_m": near_range,
-                    "valid_depth_frac": float(np.isfinite(depth).mean()),
-                    "t_render_s": t1 - t0, "t_noise_s": t2 - t1, "t_detect_s": t3 - t2, "t_score_s": t4 - t3,
+                    "valid_depth_frac": float(np.isfinite(frame.depth).mean()),
+                    "t_render_s": t_render, "t_noise_s": t_noise, "t_detect_s": t3 - t2, "t_score_s": t4 - t3,
                     "t_reference_s": t_reference, "error": "",
                 })
                 if keep_frames:

@@ -8,7 +8,7 @@ calibration's own error against the model's plane is recorded.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 import math
 import time
 
@@ -18,8 +18,8 @@ from core.frame import invert_transform
 from core.seeding import rng
 from perception.laser import (GREEN_532, STAIR_532, LinearLaserModel, ObstacleParams, Plane, PlaneCalibration,
                               StairParams, StripeParams, TargetView, calibrate_laser_plane, calibrate_linear_model,
-                              emitter_plane, extract_stripe, measure_obstacles, measure_obstacles_linear,
-                              measure_stairs, measure_stairs_linear, triangulate)
+                              emitter_plane, extract_stripe, measure_obstacles_linear, measure_stairs_linear,
+                              obstacles_from_image, stairs_from_image)
 
 LIGHTING = {"bright": ("bright_indoor", (0.45, 0.45, 0.47)), "dark": ("dark_indoor", (0.45, 0.45, 0.47)),
             "green_floor": ("bright_indoor", (0.18, 0.50, 0.20))}
@@ -167,35 +167,32 @@ def calibrate(rig, emitter: str, seed: int, camera=None, lighting: str = "bright
 
 @dataclass
 class Pipeline:
-    """The measurement pipeline of one robot (calibrated planes + linear models), with timing."""
+    """The measurement pipeline of one robot (calibrated planes + linear models): the stages of
+    ``perception.laser.pipeline`` with the calibrated planes, timed (the paper's linear model, which
+    reuses the same stripe, outside the timing)."""
 
     rig: object
     laser: LaserCalibration
     stair: LaserCalibration | None = None
     obstacle_params: ObstacleParams = ObstacleParams()
     stair_params: StairParams = StairParams()
-    times: list = field(default_factory=list)
 
     def obstacles(self, rgb: np.ndarray, params: StripeParams = GREEN_532):
         t0 = time.perf_counter()
-        prof = extract_stripe(rgb, params, expected_size=(self.rig.intrinsics.width, self.rig.intrinsics.height))
-        pts = triangulate(prof, self.rig.intrinsics, self.laser.plane)
-        ex = measure_obstacles(pts, self.rig.T_base_cam, self.obstacle_params)
+        r = obstacles_from_image(rgb, self.rig.intrinsics, self.laser.plane, self.rig.T_base_cam, stripe=params,
+                                 params=self.obstacle_params)
         dt = time.perf_counter() - t0
-        self.times.append(dt)
-        lin = (measure_obstacles_linear(prof, self.laser.linear, self.obstacle_params)
+        lin = (measure_obstacles_linear(r.profile, self.laser.linear, self.obstacle_params)
                if self.laser.linear is not None else None)
-        return prof, pts, ex, lin, dt
+        return r.profile, r.points, r.exact, lin, dt
 
     def stairs(self, rgb: np.ndarray):
         t0 = time.perf_counter()
-        prof = extract_stripe(rgb, STAIR_532, expected_size=(self.rig.intrinsics.width, self.rig.intrinsics.height))
-        pts = triangulate(prof, self.rig.intrinsics, self.stair.plane)
-        ex = measure_stairs(pts, self.rig.T_base_cam, self.stair_params)
+        r = stairs_from_image(rgb, self.rig.intrinsics, self.stair.plane, self.rig.T_base_cam, stripe=STAIR_532,
+                              params=self.stair_params)
         dt = time.perf_counter() - t0
-        self.times.append(dt)
-        lin = measure_stairs_linear(ex, self.stair.linear) if self.stair.linear is not None else None
-        return prof, pts, ex, lin, dt
+        lin = measure_stairs_linear(r.exact, self.stair.linear) if self.stair.linear is not None else None
+        return r.profile, r.points, r.exact, lin, dt
 
 
 def build_pipelines(robots, seed: int, camera=None, with_stairs: bool = True) -> dict:

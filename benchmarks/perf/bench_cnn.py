@@ -17,22 +17,12 @@ import argparse
 import json
 import os
 from pathlib import Path
-import time
 
 import numpy as np
 
+from benchmarks.perf._record import times
+
 from benchmarks.machine import cpu_model, git_commit
-
-
-def _times(fn, n: int) -> np.ndarray:
-    for _ in range(3):
-        fn()
-    out = np.empty((n, 2))
-    for i in range(n):
-        t, c = time.perf_counter(), time.process_time()
-        fn()
-        out[i] = time.perf_counter() - t, time.process_time() - c
-    return out
 
 
 def main(argv: list[str]) -> int:
@@ -60,11 +50,11 @@ def main(argv: list[str]) -> int:
     cal = model_calibs(*FULL)["wheelchair"]
     gp = GateParams(obstacle=cal_params("wheelchair"))
     x = preprocess(img, det.params.input_size)
-    t_onnx = _times(lambda: det.raw(x), args.repeats)
-    t_torch = _times(lambda: tdet.raw(x), max(20, args.repeats // 5))
-    t_det = _times(lambda: det.detect(img), args.repeats)
+    t_onnx = times(lambda: det.raw(x), args.repeats, warmup=3)
+    t_torch = times(lambda: tdet.raw(x), max(20, args.repeats // 5), warmup=3)
+    t_det = times(lambda: det.detect(img), args.repeats, warmup=3)
     res = det.detect(img)
-    t_pipe = _times(lambda: gated_measure(img, det.detect(img), cal, gp), args.repeats)
+    t_pipe = times(lambda: gated_measure(img, det.detect(img), cal, gp), args.repeats, warmup=3)
     g = gated_measure(img, res, cal, gp)
     load = os.getloadavg()
     figs = {}

@@ -16,21 +16,10 @@ import argparse
 import math
 import os
 import platform
-import time
 
 import numpy as np
 
-
-def _times(fn, n: int) -> np.ndarray:
-    """(n, 2) wall-clock and process-CPU seconds of each call (CPU time is robust to other
-    processes taking the core; on an idle core the two agree)."""
-    fn()
-    out = np.empty((n, 2))
-    for i in range(n):
-        t, c = time.perf_counter(), time.process_time()
-        fn()
-        out[i] = time.perf_counter() - t, time.process_time() - c
-    return out
+from benchmarks.perf._record import times
 
 
 def main(argv: list[str]) -> int:
@@ -66,7 +55,7 @@ def main(argv: list[str]) -> int:
     with Renderer(scene.model, intr.width, intr.height) as r:
         cap_s = capture(scene, r, rng, LaserCamera(), emitters=("stair_laser",), truth_rays=0)
         cap_o = capture(scene, r, rng, LaserCamera(), emitters=("laser",), truth_rays=0)
-        t_render = _times(lambda: capture(scene, r, rng, LaserCamera(), emitters=("laser", "stair_laser"), truth_rays=0),
+        t_render = times(lambda: capture(scene, r, rng, LaserCamera(), emitters=("laser", "stair_laser"), truth_rays=0),
                           args.renders)
     plane_s = true_plane_cam(rig, "stair_laser")
     plane_o = true_plane_cam(rig, "laser")
@@ -81,9 +70,9 @@ def main(argv: list[str]) -> int:
         return measure_obstacles(triangulate(p, intr, plane_o), rig.T_base_cam)
 
     st = stair_pipe()
-    t_st = _times(stair_pipe, args.repeats)
-    t_ext = _times(lambda: extract_stripe(img_s, STAIR_532), args.repeats)
-    t_ob = _times(obstacle_pipe, args.repeats)
+    t_st = times(stair_pipe, args.repeats)
+    t_ext = times(lambda: extract_stripe(img_s, STAIR_532), args.repeats)
+    t_ob = times(obstacle_pipe, args.repeats)
     print(f"wheelsim bench laser: {args.robot}, {intr.width}x{intr.height}, {platform.processor() or platform.machine()}, "
           f"python {platform.python_version()}, 1 thread")
     print(f"  frame: {st.n_steps} steps measured (truth 4; riser {riser:.3f} m, tread {tread:.3f} m)")

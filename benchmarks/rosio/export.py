@@ -33,9 +33,8 @@ from benchmarks.rosio import messages as msgs
 from benchmarks.rosio.writer import BagWriter
 from core.errors import WheelsimError
 from core.frame import invert_transform
-from core.seeding import frame_seed, noise_bank_seed
+from sim.frames import FRAME_RATE_HZ
 
-FRAME_RATE_HZ = 30.0
 START_NS = 1_000_000_000
 WORLD, BASE, CAM = "world", "base_link", "camera_optical_frame"
 CLOUD_TOPIC = "/camera/depth/points"
@@ -68,26 +67,18 @@ def stamp_of(i: int) -> int:
 
 def render_frames(scenario, n_frames: int, run_seed: int = 0, noise: bool = True) -> Iterator[SimFrame]:
     """Render ``n_frames`` frames of ``scenario`` with the sweep's seeding (module docstring)."""
+    from sim.frames import depth_noise_for, sense_frame
     from sim.render import Renderer
-    from sim.scene import build_scene, place_chair, set_time, viewpoint_pose
-    from sim.sensors import DepthNoise, capture, params_for_condition
+    from sim.scene import build_scene
     from sim.truth import frame_truth
 
     scene = build_scene(scenario)
     intr = scene.intrinsics
-    corrupt = None
-    if noise and scenario.sensor.noise:
-        corrupt = DepthNoise(intr, params_for_condition(scenario.condition), noise_bank_seed(run_seed, scenario.id))
+    corrupt = depth_noise_for(scenario, intr, run_seed) if noise else None
     renderer = Renderer(scene.model, intr.width, intr.height)
     try:
         for i in range(n_frames):
-            pose_rng, noise_rng = (np.random.default_rng(c) for c in frame_seed(run_seed, scenario.id, i).spawn(2))
-            set_time(scene, i / FRAME_RATE_HZ)
-            place_chair(scene, *viewpoint_pose(scene, pose_rng))
-            clean = capture(scene, renderer, noise_rng, None, frame_index=i)
-            depth = corrupt(clean.depth, noise_rng, rgb=clean.rgb) if corrupt is not None else clean.depth
-            frame = type(clean)(depth=depth, intrinsics=intr, T_world_cam=clean.T_world_cam, timestamp=clean.timestamp,
-                                rgb=clean.rgb, frame_index=i, source=scenario.id)
+            frame, _, _, _ = sense_frame(scene, renderer, corrupt, run_seed, scenario.id, i)
             yield SimFrame(frame, frame_truth(scene, frame.T_world_cam), stamp_of(i))
     finally:
         renderer.close()
