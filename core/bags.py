@@ -281,12 +281,12 @@ class TfBuffer:
 
 
 def _open_reader(path: Path):
-    from rosbags.highlevel import AnyReader
+    from core.bags_open import CachedAnyReader  # rosbags' AnyReader, its type store cached per process
 
     if not path.exists():
         raise WheelsimError(f"{path}: bag not found (expected a ROS 1 .bag, a ROS 2 bag directory, a .db3 or a .mcap)")
     try:
-        reader = AnyReader([path])
+        reader = CachedAnyReader([path])
         reader.open()
     except WheelsimError:
         raise

@@ -18,7 +18,9 @@ Then, alternately for ``--trials`` trials:
 
 Goal: stream rate within 10% of the detector's (ratio >= 0.90). Rates are judged on process CPU
 time (robust to other processes taking the cores of a shared machine; on an idle core it equals
-wall time), best trial of each; wall-clock figures are printed beside them. Prints the figures and
+wall time), best trial of each; wall-clock figures are printed beside them. The reader's type store
+is cached per process (``core.bags_open``), so trials after the first open the bag warm; the
+first open of a process (cache cleared) is timed apart and its implied ratio printed. Prints the figures and
 writes them as JSON (``--json``, default ``runs/bench/bag.json``) with the commit, CPU and load average.
 """
 
@@ -162,7 +164,7 @@ def main(argv: list[str]) -> int:
 
         stored = detect_ramps(msgs[0].frame.points, params, up_cam=msgs[0].frame.up_cam)
         det, stm, det_w, stm_w, old, old_w, summaries, ovh, ovh_old = [], [], [], [], [], [], [], [], []
-        parts = []
+        parts, parts_cold = [], []
         for _ in range(a.trials):
             w, c = time_detector(msgs, params)
             det.append(c)
@@ -177,6 +179,10 @@ def main(argv: list[str]) -> int:
             ovh.append(time_overhead(bag, params, stored, False))
             ovh_old.append(time_overhead(bag, params, stored, True))
             parts.append(time_reader_parts(bag))
+            from core.bags_open import clear_cache
+
+            clear_cache()  # the first bag a process opens: its type store built, deserializers generated
+            parts_cold.append(time_reader_parts(bag))
     det_hz, stm_hz = n / min(det), n / min(stm)
     ratio = stm_hz / det_hz
     old_hz = n / min(old)
@@ -184,6 +190,7 @@ def main(argv: list[str]) -> int:
     det_ms, ovh_ms, ovh_old_ms = 1e3 * min(det) / n, 1e3 * min(ovh) / n, 1e3 * min(ovh_old) / n
     open_ms = 1e3 * min(p[0] for p in parts)
     read_ms = 1e3 * min(p[1] for p in parts)
+    open_cold_ms = 1e3 * min(p[0] for p in parts_cold)
     # the overhead less the reader's fixed cost (opening the bag, set once per stream), per message
     marginal_ms = max(ovh_ms - open_ms / n, 0.0)
     res = {
@@ -199,6 +206,8 @@ def main(argv: list[str]) -> int:
         "implied_ratio": det_ms / (det_ms + ovh_ms), "implied_ratio_rosbags_reader": det_ms / (det_ms + ovh_old_ms),
         "reader_open_cpu_ms": open_ms, "reader_cpu_ms_per_msg": read_ms, "overhead_marginal_ms_per_msg": marginal_ms,
         "implied_ratio_long_bag": det_ms / (det_ms + marginal_ms),
+        "reader_open_cold_cpu_ms": open_cold_ms,
+        "implied_ratio_first_bag": det_ms / (det_ms + ovh_ms + max(open_cold_ms - open_ms, 0.0) / n),
     }
     print(f"wheelsim bench bag: {n} PointCloud2 messages (640x480 organized, {a.frames} distinct frames of "
           f"{a.scenario}) in a {a.format} bag of {size / 1e6:.0f} MB; load average {res['load_avg'][0]:.2f} on "
@@ -218,5 +227,8 @@ def main(argv: list[str]) -> int:
           f"{open_ms:.1f} ms CPU = {open_ms / n:.2f} ms/msg over {n}; the reader then {read_ms:.2f} ms/msg; "
           f"overhead less the opening {marginal_ms:.2f} ms/msg => implied ratio on a long bag "
           f"{res['implied_ratio_long_bag']:.3f}")
+    print(f"  the open's type store is cached per process (core.bags_open); the first bag of a process: "
+          f"{open_cold_ms:.1f} ms CPU to open + first message => implied ratio on a first {n}-message bag "
+          f"{res['implied_ratio_first_bag']:.3f}")
     write("bag", res, a.json)
     return 0
