@@ -102,12 +102,13 @@ class LaserImage:
     surface: np.ndarray = field(repr=False)
 
 
-def _surface_normals(P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _surface_normals(P: np.ndarray, kernel: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-pixel one-sided differences (smaller jump) along u and v, and unit normals.
 
     Written out by hand (one difference and one squared norm per axis, the cross product by
     components) because it runs on every pixel of every laser frame: ~3x faster than
-    ``np.diff`` twice + ``np.linalg.norm`` + ``np.cross``, same choice of side."""
+    ``np.diff`` twice + ``np.linalg.norm`` + ``np.cross``, same choice of side. ``kernel``: the
+    numba pass of :func:`sim.laser_kernels.surface_normals` (the same bytes, ~5x faster; False: numpy)."""
     def onesided(axis: int) -> np.ndarray:
         d = np.diff(P, axis=axis)
         q = np.einsum("...i,...i->...", d, d)
@@ -123,6 +124,12 @@ def _surface_normals(P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
         np.copyto(f, b, where=use_b[..., None])
         return f
 
+    if kernel and P.dtype == np.float64 and P.ndim == 3 and P.shape[2] == 3:  # the same bytes in one pass (laser_kernels.py)
+        from sim.laser_kernels import surface_normals
+
+        du, dv, n, ok = surface_normals(np.ascontiguousarray(P))
+        if ok:
+            return du, dv, n
     du = onesided(1)
     dv = onesided(0)
     n = np.empty_like(du)

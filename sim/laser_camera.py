@@ -343,6 +343,12 @@ class LaserCamera:
 
     def encode(self, lin: np.ndarray) -> np.ndarray:
         """Linear 0..1 -> 8-bit display values (uint8), clipped."""
+        if self.gamma == "srgb":  # the same bytes from the formula's 8-bit thresholds (sim/laser_kernels.py)
+            from sim.laser_kernels import srgb_encode
+
+            out = srgb_encode(lin)
+            if out is not None:
+                return out
         x = np.clip(lin, 0.0, 1.0)
         if self.gamma == "srgb":
             y = np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)

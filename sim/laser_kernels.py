@@ -1,0 +1,161 @@
+"""One-pass (numba) kernels of the line-laser image's full-frame steps, the same bytes as numpy's.
+
+Written by hand for speed: these run on every pixel of every laser frame (20 Hz in the closed
+loop). :func:`surface_normals` replaces ``sim.laser._surface_normals``' numpy steps (two
+``np.diff``, six ``concatenate``, two ``copyto`` and three ``einsum`` over (H, W, 3) float64
+arrays, ~12 full-frame temporaries) with one pass; :func:`srgb_encode` replaces the sRGB
+``np.power`` of ``LaserCamera.encode`` by the 8-bit thresholds of numpy's own formula. Both give
+numpy's bytes: the same float64 operations in the same order (no fused multiply-add: numba does
+not contract without fastmath; numpy's ``einsum`` over a length-3 axis sums ``(a0 b0 + a2 b2) +
+a1 b1``, measured: its two-accumulator loop), checked by tests/unit/test_laser_kernels.py against the numpy code on rendered frames
+and random data.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def surface_normals(P):
+    """(du, dv, n, True) of ``sim.laser._surface_normals`` for a C-contiguous (H, W, 3) float64 ``P``:
+    per pixel the one-sided difference with the smaller squared norm along u and along v (the
+    forward one unless the backward one is smaller, or the forward one is missing and the
+    backward one finite), and the unit normal du x dv (NaN where it has no length). (.., False)
+    when ``P`` holds an infinity (the caller then takes numpy's steps)."""
+    H, W = P.shape[0], P.shape[1]
+    du = np.empty((H, W, 3), np.float64)
+    dv = np.empty((H, W, 3), np.float64)
+    n = np.empty((H, W, 3), np.float64)
+    nan = np.nan
+    inf = np.inf
+    for v in range(H):
+        for u in range(W):
+            if abs(P[v, u, 0]) == inf or abs(P[v, u, 1]) == inf or abs(P[v, u, 2]) == inf:
+                return du, dv, n, False  # NaN payloads of inf - inf: left to numpy's steps
+            # along u
+            if u + 1 < W:
+                f0 = P[v, u + 1, 0] - P[v, u, 0]
+                f1 = P[v, u + 1, 1] - P[v, u, 1]
+                f2 = P[v, u + 1, 2] - P[v, u, 2]
+                nf = (f0 * f0 + f2 * f2) + f1 * f1
+            else:
+                f0 = f1 = f2 = nf = nan
+            if u > 0:
+                b0 = P[v, u, 0] - P[v, u - 1, 0]
+                b1 = P[v, u, 1] - P[v, u - 1, 1]
+                b2 = P[v, u, 2] - P[v, u - 1, 2]
+                nb = (b0 * b0 + b2 * b2) + b1 * b1
+            else:
+                b0 = b1 = b2 = nb = nan
+            if not (nf <= nb) and np.isfinite(nb):
+                f0, f1, f2 = b0, b1, b2
+            du[v, u, 0], du[v, u, 1], du[v, u, 2] = f0, f1, f2
+            a0, a1, a2 = f0, f1, f2
+            # along v
+            if v + 1 < H:
+                f0 = P[v + 1, u, 0] - P[v, u, 0]
+                f1 = P[v + 1, u, 1] - P[v, u, 1]
+                f2 = P[v + 1, u, 2] - P[v, u, 2]
+                nf = (f0 * f0 + f2 * f2) + f1 * f1
+            else:
+                f0 = f1 = f2 = nf = nan
+            if v > 0:
+                b0 = P[v, u, 0] - P[v - 1, u, 0]
+                b1 = P[v, u, 1] - P[v - 1, u, 1]
+                b2 = P[v, u, 2] - P[v - 1, u, 2]
+                nb = (b0 * b0 + b2 * b2) + b1 * b1
+            else:
+                b0 = b1 = b2 = nb = nan
+            if not (nf <= nb) and np.isfinite(nb):
+                f0, f1, f2 = b0, b1, b2
+            dv[v, u, 0], dv[v, u, 1], dv[v, u, 2] = f0, f1, f2
+            c0 = a1 * f2 - a2 * f1
+            c1 = a2 * f0 - a0 * f2
+            c2 = a0 * f1 - a1 * f0
+            nn = np.sqrt((c0 * c0 + c2 * c2) + c1 * c1)
+            if not nn > 0:
+                nn = nan
+            n[v, u, 0], n[v, u, 1], n[v, u, 2] = c0 / nn, c1 / nn, c2 / nn
+    return du, dv, n, True
+
+
+def _srgb_numpy(x: np.ndarray) -> np.ndarray:
+    """``LaserCamera.encode``'s sRGB steps on clipped values (the reference the thresholds come from)."""
+    y = np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
+    return np.round(y * 255.0).astype(np.uint8)
+
+
+#: Cells of the [0, 1] grid that index the thresholds (fine enough for one threshold per cell at most).
+_CELLS = 1 << 13
+
+
+@functools.lru_cache(maxsize=1)
+def srgb_tables() -> tuple[np.ndarray, np.ndarray]:
+    """(thresholds, per-cell start) of the 8-bit sRGB code: ``thr[k - 1]`` is the smallest float64
+    ``x`` in [0, 1] that numpy's formula (:func:`_srgb_numpy`) codes as ``k`` or more (found by
+    bisection on the float64 bit patterns, which order like the non-negative values); ``start[c]``
+    the code of the cell ``[c / C, (c + 1) / C)``'s lower end. The formula is checked monotone
+    over +-4096 floats around every threshold (numpy's ``power`` is within an ulp of the true
+    function, so farther values cannot land on the other side of a code boundary)."""
+    lo_bits = np.float64(0.0).view(np.int64)
+    hi_bits = np.float64(1.0).view(np.int64)
+    thr = np.empty(255, np.float64)
+    for k in range(1, 256):
+        lo, hi = int(lo_bits), int(hi_bits)  # code(lo) < k <= code(hi)
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if _srgb_numpy(np.array([mid], np.int64).view(np.float64))[0] >= k:
+                hi = mid
+            else:
+                lo = mid
+        thr[k - 1] = np.array([hi], np.int64).view(np.float64)[0]
+        w = np.arange(hi - 4096, hi + 4096, dtype=np.int64)
+        w = w[(w >= lo_bits) & (w <= hi_bits)].view(np.float64)
+        codes = _srgb_numpy(w).astype(np.int64)
+        want = np.searchsorted(thr[:k], w, side="right")  # code from the thresholds found so far
+        if not np.array_equal(np.minimum(codes, k), want):
+            raise AssertionError(f"sRGB code not monotone near its threshold {k}: the table would not be exact")
+    if _srgb_numpy(np.array([1.0]))[0] != 255 or _srgb_numpy(np.array([0.0]))[0] != 0:
+        raise AssertionError("sRGB code of 0 / 1 is not 0 / 255")
+    edges = np.arange(_CELLS, dtype=np.float64) / _CELLS
+    start = np.searchsorted(thr, edges, side="right").astype(np.int32)
+    ends = np.searchsorted(thr, np.append(edges[1:], 1.0), side="left")
+    if np.any(ends - start > 1):
+        raise AssertionError("sRGB table: a cell holds more than one threshold")
+    for a in (thr, start):
+        a.setflags(write=False)
+    return thr, start
+
+
+@numba.njit(cache=True, nogil=True)
+def _encode(x, thr, start, out):
+    """Codes of ``x`` (any shape, flattened) into ``out``; False (``out`` partly written) at a NaN."""
+    xs = x.ravel()
+    os_ = out.ravel()
+    C = start.size
+    for i in range(xs.size):
+        a = xs[i]
+        if a != a:
+            return False
+        a = min(max(a, 0.0), 1.0)
+        c = min(np.int64(a * C), C - 1)
+        k = start[c]
+        if k < 255 and a >= thr[k]:
+            k += 1
+        os_[i] = k
+    return True
+
+
+def srgb_encode(lin: np.ndarray) -> np.ndarray | None:
+    """``np.round(srgb(np.clip(lin, 0, 1)) * 255).astype(np.uint8)`` for a float64 array, or None
+    where it does not apply (another dtype, a NaN: the caller keeps numpy's steps)."""
+    if not isinstance(lin, np.ndarray) or lin.dtype != np.float64:
+        return None
+    x = np.ascontiguousarray(lin)
+    out = np.empty(x.shape, np.uint8)
+    thr, start = srgb_tables()
+    return out if _encode(x, thr, start, out) else None

@@ -1,0 +1,82 @@
+"""sim.laser_kernels: the numba surface normals and the sRGB table give numpy's bytes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim.laser import _surface_normals
+from sim.laser_kernels import _srgb_numpy, srgb_encode, srgb_tables, surface_normals
+
+
+def _points(rng, H=37, W=53):
+    v, u = np.mgrid[0:H, 0:W].astype(np.float64)
+    z = 1.0 + 0.3 * np.sin(u / 7.0) + 0.01 * rng.standard_normal((H, W))
+    z[rng.random((H, W)) < 0.05] = np.nan  # holes
+    z[5:9, 10:20] += 0.4  # a step: the side with the smaller jump is taken
+    z[:, 30] = z[:, 31]  # a tie between forward and backward difference
+    P = np.stack([(u - W / 2) * z / 500.0, (v - H / 2) * z / 500.0, z], axis=2)
+    P[3, 3] = 0.0
+    P[3, 4] = 0.0  # a zero-length difference: no normal
+    return P
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_surface_normals_equal_numpy(seed):
+    P = _points(np.random.default_rng(seed))
+    *got, ok = surface_normals(P)
+    assert ok
+    want = _surface_normals(P, kernel=False)
+    for g, w in zip(got, want):
+        assert g.dtype == w.dtype and g.shape == w.shape
+        assert g.tobytes() == w.tobytes()
+    assert _surface_normals(P)[2].tobytes() == want[2].tobytes()  # the default takes the kernel
+    P[2, 2, 1] = -np.inf  # an infinity: the kernel declines, numpy's steps run
+    assert not surface_normals(P)[3]
+    with np.errstate(invalid="ignore"):
+        assert _surface_normals(P)[2].tobytes() == _surface_normals(P, kernel=False)[2].tobytes()
+
+
+def test_surface_normals_equal_numpy_on_a_rendered_laser_frame():
+    from core.frame import depth_to_points
+    from sim.laser_scene import build_laser_scene, load_rig
+    from sim.render import Renderer
+
+    rig = load_rig("mecanum_robot")
+    sc = build_laser_scene(rig)
+    intr = rig.intrinsics
+    with Renderer(sc.model, intr.width, intr.height) as r:
+        depth = r.depth(sc.data, sc.camera)
+    P = depth_to_points(depth.astype(np.float32), intr).astype(np.float64)
+    P = P @ sc.T_world_cam[:3, :3].T + sc.T_world_cam[:3, 3]
+    assert np.isnan(P).any() and np.isfinite(P).any()
+    for g, w in zip(surface_normals(np.ascontiguousarray(P))[:3], _surface_normals(P, kernel=False)):
+        assert g.tobytes() == w.tobytes()
+
+
+def test_srgb_encode_equals_the_formula():
+    rng = np.random.default_rng(0)
+    thr, _ = srgb_tables()
+    x = np.concatenate([rng.uniform(-0.1, 1.1, 200_000), rng.uniform(0, 0.004, 50_000), thr,
+                        np.nextafter(thr, -np.inf), np.nextafter(thr, np.inf), [0.0, -0.0, 1.0, 0.0031308, np.inf,
+                                                                                -np.inf, 1e-300]])
+    want = _srgb_numpy(np.clip(x, 0.0, 1.0))
+    assert srgb_encode(x).tobytes() == want.tobytes()
+    img = rng.uniform(-0.05, 1.05, (48, 64, 3))
+    assert srgb_encode(img).tobytes() == _srgb_numpy(np.clip(img, 0.0, 1.0)).tobytes()
+    assert srgb_encode(img[:, ::2]).tobytes() == _srgb_numpy(np.clip(img[:, ::2], 0.0, 1.0)).tobytes()
+    assert srgb_encode(np.array([0.5, np.nan])) is None  # NaN: numpy's steps decide
+    assert srgb_encode(img.astype(np.float32)) is None
+
+
+def test_laser_camera_encode_uses_the_table_and_keeps_its_bytes():
+    from sim.laser import LaserCamera
+
+    cam = LaserCamera()
+    rng = np.random.default_rng(1)
+    img = rng.uniform(-0.05, 1.05, (30, 40, 3))
+    assert cam.encode(img).tobytes() == _srgb_numpy(np.clip(img, 0.0, 1.0)).tobytes()
+    img[2, 3, 1] = np.nan
+    x = np.clip(img, 0.0, 1.0)
+    with np.errstate(invalid="ignore"):
+        assert cam.encode(img).tobytes() == _srgb_numpy(x).tobytes()
