@@ -19,23 +19,30 @@ import numba
 import numpy as np
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def surface_normals(P):
-    """(du, dv, n, True) of ``sim.laser._surface_normals`` for a C-contiguous (H, W, 3) float64 ``P``:
-    per pixel the one-sided difference with the smaller squared norm along u and along v (the
-    forward one unless the backward one is smaller, or the forward one is missing and the
-    backward one finite), and the unit normal du x dv (NaN where it has no length). (.., False)
-    when ``P`` holds an infinity (the caller then takes numpy's steps)."""
+def surface_normals(P: np.ndarray):
+    """(du, dv, n, True) of ``sim.laser._surface_normals`` for a C-contiguous (H, W, 3) float64
+    ``P`` (:func:`_normals`; (.., False) when ``P`` holds an infinity). The outputs are allocated
+    by numpy, not inside the kernel: numpy asks for huge pages on large arrays, numba's allocator
+    does not, and the 4 KB page faults of three fresh 7 MB arrays cost more than the pass itself
+    (measured 14 ms against 0.4 ms at 640x480)."""
     H, W = P.shape[0], P.shape[1]
-    du = np.empty((H, W, 3), np.float64)
-    dv = np.empty((H, W, 3), np.float64)
-    n = np.empty((H, W, 3), np.float64)
+    du, dv, n = (np.empty((H, W, 3), np.float64) for _ in range(3))
+    return du, dv, n, _normals(P, du, dv, n)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _normals(P, du, dv, n):
+    """Fill (du, dv, n) as ``sim.laser._surface_normals`` does; per pixel the one-sided difference
+    with the smaller squared norm along u and along v (the forward one unless the backward one is smaller, or the forward one is missing and the
+    backward one finite), and the unit normal du x dv (NaN where it has no length). False when
+    ``P`` holds an infinity (the caller then takes numpy's steps)."""
+    H, W = P.shape[0], P.shape[1]
     nan = np.nan
     inf = np.inf
     for v in range(H):
         for u in range(W):
             if abs(P[v, u, 0]) == inf or abs(P[v, u, 1]) == inf or abs(P[v, u, 2]) == inf:
-                return du, dv, n, False  # NaN payloads of inf - inf: left to numpy's steps
+                return False  # NaN payloads of inf - inf: left to numpy's steps
             # along u
             if u + 1 < W:
                 f0 = P[v, u + 1, 0] - P[v, u, 0]
@@ -51,8 +58,10 @@ def surface_normals(P):
                 nb = (b0 * b0 + b2 * b2) + b1 * b1
             else:
                 b0 = b1 = b2 = nb = nan
-            if not (nf <= nb) and np.isfinite(nb):
-                f0, f1, f2 = b0, b1, b2
+            ub = (not nf <= nb) & np.isfinite(nb)  # selects, not jumps: the side is data-dependent
+            f0 = b0 if ub else f0
+            f1 = b1 if ub else f1
+            f2 = b2 if ub else f2
             du[v, u, 0], du[v, u, 1], du[v, u, 2] = f0, f1, f2
             a0, a1, a2 = f0, f1, f2
             # along v
@@ -70,17 +79,18 @@ def surface_normals(P):
                 nb = (b0 * b0 + b2 * b2) + b1 * b1
             else:
                 b0 = b1 = b2 = nb = nan
-            if not (nf <= nb) and np.isfinite(nb):
-                f0, f1, f2 = b0, b1, b2
+            ub = (not nf <= nb) & np.isfinite(nb)  # selects, not jumps: the side is data-dependent
+            f0 = b0 if ub else f0
+            f1 = b1 if ub else f1
+            f2 = b2 if ub else f2
             dv[v, u, 0], dv[v, u, 1], dv[v, u, 2] = f0, f1, f2
             c0 = a1 * f2 - a2 * f1
             c1 = a2 * f0 - a0 * f2
             c2 = a0 * f1 - a1 * f0
             nn = np.sqrt((c0 * c0 + c2 * c2) + c1 * c1)
-            if not nn > 0:
-                nn = nan
+            nn = nn if nn > 0 else nan
             n[v, u, 0], n[v, u, 1], n[v, u, 2] = c0 / nn, c1 / nn, c2 / nn
-    return du, dv, n, True
+    return True
 
 
 def _srgb_numpy(x: np.ndarray) -> np.ndarray:
