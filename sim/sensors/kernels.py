@@ -132,6 +132,22 @@ def box_bank(values, W, r, inv_area):
     return out
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _noise_row(z, sig, sig_s, noise_row, scale, v, no_return):
+    """:func:`add_scaled_noise` on image row ``v`` held in the buffer ``z`` (in place): ``sig``
+    is the row's sigma buffer, re-expanded from the 4x grid ``sig_s`` every 4th row."""
+    W = z.size
+    if v % 4 == 0:
+        sr = sig_s[v >> 2]
+        for u in range(W):
+            sig[u] = sr[u >> 2]
+    zero = np.float32(0.0)
+    for u in range(W):
+        a = z[u]
+        r = a + (scale * noise_row[u]) * sig[u]
+        z[u] = zero if a <= no_return else r
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _chain(z0, use_d, dd, fb, use1, f1, s1, sc1, use2, f2, s2, sc2, use_q, fbq, no_return):
     """:func:`distort`, then up to two :func:`add_scaled_noise`, then :func:`quantise` (each when
@@ -160,25 +176,9 @@ def _chain(z0, use_d, dd, fb, use1, f1, s1, sc1, use2, f2, s2, sc2, use_q, fbq, 
                 r = (a * fb) / den
                 z[u] = r if (a > no_return) & (den > zero) else zero
         if use1:
-            if v % 4 == 0:
-                sr = s1[v >> 2]
-                for u in range(W):
-                    sig1[u] = sr[u >> 2]
-            nr = f1[v]
-            for u in range(W):
-                a = z[u]
-                r = a + (sc1 * nr[u]) * sig1[u]
-                z[u] = zero if a <= no_return else r
+            _noise_row(z, sig1, s1, f1[v], sc1, v, no_return)
         if use2:
-            if v % 4 == 0:
-                sr = s2[v >> 2]
-                for u in range(W):
-                    sig2[u] = sr[u >> 2]
-            nr = f2[v]
-            for u in range(W):
-                a = z[u]
-                r = a + (sc2 * nr[u]) * sig2[u]
-                z[u] = zero if a <= no_return else r
+            _noise_row(z, sig2, s2, f2[v], sc2, v, no_return)
         orow = out[v]
         if use_q:
             for u in range(W):
