@@ -71,7 +71,14 @@ def code_hash(root: Path = REPO) -> str:
 
 def environment() -> dict:
     """What of the environment can change a rendered or computed result."""
-    env = {k: os.environ.get(k, "") for k in ENV_VARS}
+    return {**{k: os.environ.get(k, "") for k in ENV_VARS}, **_package_versions()}
+
+
+@lru_cache(maxsize=None)
+def _package_versions() -> dict:
+    """The installed versions of PACKAGES, read once per process (importlib.metadata parses each
+    package's METADATA: ~25 ms a package, and every shard key asked for all of them)."""
+    env = {}
     for p in PACKAGES:
         try:
             env[p] = version(p)
