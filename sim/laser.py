@@ -54,6 +54,7 @@ import numpy as np
 from core.errors import WheelsimError
 from core.frame import CameraIntrinsics, depth_to_points
 from sim.laser_camera import LaserCamera, Motion, form_image
+from sim.laser_kernels import finite_points
 from sim.laser_optics import exposure_for
 from sim.laser_geometry import (DepthMapOcclusion, EmitterOcclusion, LaserEmitter, LaserTruth, NoOcclusion,  # noqa: F401
                                 RaycastOcclusion, check_T, laser_truth, sheet_plane)
@@ -207,7 +208,7 @@ def composite_laser(rgb: np.ndarray, depth: np.ndarray, intr: CameraIntrinsics, 
     lit = np.zeros(shape, dtype=bool)
     sheet_n = np.zeros(shape + (3,), dtype=np.float64)  # normal of the strongest sheet per pixel
     specular = optics is not None and optics.on("specular")
-    finite = np.isfinite(P).all(axis=2)
+    finite = finite_points(P)  # np.isfinite(P).all(axis=-1), the same bools (laser_kernels.py)
     for em, T_we in emitters:
         T_we = check_T(T_we, f"composite_laser: pose of {em.name}")
         O, n_sheet = sheet_plane(T_we)

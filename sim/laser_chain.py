@@ -13,6 +13,7 @@ import numpy as np
 
 from core.errors import WheelsimError
 from core.frame import CameraIntrinsics
+from sim.laser_kernels import finite_points
 from sim.laser_optics import (DEMOSAIC_RGGB, apply_defocus, apply_distortion, apply_glow, apply_motion, coc_sigma_px,
                               exposure_for, floor_texture, grid_key, image_velocity, jpeg_roundtrip, mosaic_rggb,
                               scaled_intrinsics, speckle_field)
@@ -72,7 +73,7 @@ def form_image(ambient: np.ndarray, laser: np.ndarray, lit: np.ndarray, P: np.nd
     sup = max(1, int(round(ratio))) if on("antialias") else 1
     amb = ambient.astype(np.float32)
     las = laser.astype(np.float32)
-    finite = np.isfinite(P).all(axis=-1)
+    finite = finite_points(P)  # np.isfinite(P).all(axis=-1), the same bools (laser_kernels.py)
     if on("texture"):
         floor = finite & (np.abs(np.nan_to_num(P[..., 2], nan=1.0)) < 3e-3) & (np.abs(np.nan_to_num(nrm[..., 2])) > 0.98)
         if floor.any():

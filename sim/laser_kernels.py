@@ -4,7 +4,9 @@ Written by hand for speed: these run on every pixel of every laser frame (20 Hz 
 loop). :func:`surface_normals` replaces ``sim.laser._surface_normals``' numpy steps (two
 ``np.diff``, six ``concatenate``, two ``copyto`` and three ``einsum`` over (H, W, 3) float64
 arrays, ~12 full-frame temporaries) with one pass; :func:`srgb_encode` replaces the sRGB
-``np.power`` of ``LaserCamera.encode`` by the 8-bit thresholds of numpy's own formula. Both give
+``np.power`` of ``LaserCamera.encode`` (float64 or float32) by the 8-bit thresholds of numpy's own
+formula; :func:`finite_points` is ``np.isfinite(P).all(axis=-1)`` without the slow short-axis
+reduction. All give
 numpy's bytes: the same float64 operations in the same order (no fused multiply-add: numba does
 not contract without fastmath; numpy's ``einsum`` over a length-3 axis sums ``(a0 b0 + a2 b2) +
 a1 b1``, measured: its two-accumulator loop), checked by tests/unit/test_laser_kernels.py against the numpy code on rendered frames
@@ -103,37 +105,46 @@ def _srgb_numpy(x: np.ndarray) -> np.ndarray:
 _CELLS = 1 << 13
 
 
-@functools.lru_cache(maxsize=1)
-def srgb_tables() -> tuple[np.ndarray, np.ndarray]:
-    """(thresholds, per-cell start) of the 8-bit sRGB code: ``thr[k - 1]`` is the smallest float64
-    ``x`` in [0, 1] that numpy's formula (:func:`_srgb_numpy`) codes as ``k`` or more (found by
-    bisection on the float64 bit patterns, which order like the non-negative values); ``start[c]``
-    the code of the cell ``[c / C, (c + 1) / C)``'s lower end. The formula is checked monotone
-    over +-4096 floats around every threshold (numpy's ``power`` is within an ulp of the true
-    function, so farther values cannot land on the other side of a code boundary)."""
-    lo_bits = np.float64(0.0).view(np.int64)
-    hi_bits = np.float64(1.0).view(np.int64)
-    thr = np.empty(255, np.float64)
+_BITS = {np.dtype(np.float64): np.int64, np.dtype(np.float32): np.int32}
+
+
+@functools.lru_cache(maxsize=2)
+def srgb_tables(dtype=np.float64) -> tuple[np.ndarray, np.ndarray]:
+    """(thresholds, per-cell start) of the 8-bit sRGB code of ``dtype`` (float64 or float32) values:
+    ``thr[k - 1]`` is the smallest ``x`` in [0, 1] that numpy's formula (:func:`_srgb_numpy`, in
+    that dtype) codes as ``k`` or more (found by bisection on the bit patterns, which order like
+    the non-negative values); ``start[c]`` the code of the cell ``[c / C, (c + 1) / C)``'s lower
+    end. The formula is checked monotone over +-4096 values around every threshold (numpy's
+    ``power`` is within a few ulps of the true function, so farther values cannot land on the
+    other side of a code boundary)."""
+    dt = np.dtype(dtype)
+    ib = _BITS[dt]
+    lo_bits = np.array([0.0], dt).view(ib)[0]
+    hi_bits = np.array([1.0], dt).view(ib)[0]
+
+    def code(bits):
+        return _srgb_numpy(np.asarray(bits, ib).view(dt))
+
+    thr = np.empty(255, dt)
     for k in range(1, 256):
         lo, hi = int(lo_bits), int(hi_bits)  # code(lo) < k <= code(hi)
         while hi - lo > 1:
             mid = (lo + hi) // 2
-            if _srgb_numpy(np.array([mid], np.int64).view(np.float64))[0] >= k:
+            if code([mid])[0] >= k:
                 hi = mid
             else:
                 lo = mid
-        thr[k - 1] = np.array([hi], np.int64).view(np.float64)[0]
-        w = np.arange(hi - 4096, hi + 4096, dtype=np.int64)
-        w = w[(w >= lo_bits) & (w <= hi_bits)].view(np.float64)
-        codes = _srgb_numpy(w).astype(np.int64)
-        want = np.searchsorted(thr[:k], w, side="right")  # code from the thresholds found so far
-        if not np.array_equal(np.minimum(codes, k), want):
+        thr[k - 1] = np.array([hi], ib).view(dt)[0]
+        w = np.arange(hi - 4096, hi + 4096, dtype=ib)
+        w = w[(w >= lo_bits) & (w <= hi_bits)]
+        want = np.searchsorted(thr[:k], w.view(dt), side="right")  # code from the thresholds found so far
+        if not np.array_equal(np.minimum(code(w).astype(np.int64), k), want):
             raise AssertionError(f"sRGB code not monotone near its threshold {k}: the table would not be exact")
-    if _srgb_numpy(np.array([1.0]))[0] != 255 or _srgb_numpy(np.array([0.0]))[0] != 0:
+    if code([hi_bits])[0] != 255 or code([lo_bits])[0] != 0:
         raise AssertionError("sRGB code of 0 / 1 is not 0 / 255")
-    edges = np.arange(_CELLS, dtype=np.float64) / _CELLS
+    edges = (np.arange(_CELLS, dtype=np.float64) / _CELLS).astype(dt)  # exact: multiples of 2^-13
     start = np.searchsorted(thr, edges, side="right").astype(np.int32)
-    ends = np.searchsorted(thr, np.append(edges[1:], 1.0), side="left")
+    ends = np.searchsorted(thr, np.append(edges[1:], dt.type(1.0)), side="left")
     if np.any(ends - start > 1):
         raise AssertionError("sRGB table: a cell holds more than one threshold")
     for a in (thr, start):
@@ -147,12 +158,13 @@ def _encode(x, thr, start, out):
     xs = x.ravel()
     os_ = out.ravel()
     C = start.size
+    zero, one = thr.dtype.type(0.0), thr.dtype.type(1.0)
     for i in range(xs.size):
         a = xs[i]
         if a != a:
             return False
-        a = min(max(a, 0.0), 1.0)
-        c = min(np.int64(a * C), C - 1)
+        a = min(max(a, zero), one)
+        c = min(np.int64(a * C), C - 1)  # exact: C is a power of two
         k = start[c]
         if k < 255 and a >= thr[k]:
             k += 1
@@ -161,11 +173,21 @@ def _encode(x, thr, start, out):
 
 
 def srgb_encode(lin: np.ndarray) -> np.ndarray | None:
-    """``np.round(srgb(np.clip(lin, 0, 1)) * 255).astype(np.uint8)`` for a float64 array, or None
-    where it does not apply (another dtype, a NaN: the caller keeps numpy's steps)."""
-    if not isinstance(lin, np.ndarray) or lin.dtype != np.float64:
+    """``np.round(srgb(np.clip(lin, 0, 1)) * 255).astype(np.uint8)`` for a float64 or float32
+    array (numpy's steps in that dtype), or None where it does not apply (another dtype, a NaN:
+    the caller keeps numpy's steps)."""
+    if not isinstance(lin, np.ndarray) or lin.dtype not in _BITS:
         return None
     x = np.ascontiguousarray(lin)
     out = np.empty(x.shape, np.uint8)
-    thr, start = srgb_tables()
+    thr, start = srgb_tables(x.dtype.type)
     return out if _encode(x, thr, start, out) else None
+
+
+def finite_points(P: np.ndarray) -> np.ndarray:
+    """``np.isfinite(P).all(axis=-1)`` of an (..., 3) array, the same bools: three element-wise
+    passes instead of numpy's reduction over a length-3 axis (~8 ms at 640x480, ~10x this)."""
+    f = np.isfinite(P[..., 0])
+    f &= np.isfinite(P[..., 1])
+    f &= np.isfinite(P[..., 2])
+    return f

@@ -20,7 +20,11 @@ class Renderer:
 
     def __init__(self, model: mujoco.MjModel, width: int, height: int):
         model.vis.quality.offsamples = 0
-        self._r = mujoco.Renderer(model, height=height, width=width)
+        # The scene's geom buffer sized to the model (mujoco.Renderer's default, 10000, costs ~22 ms
+        # to allocate, a quarter of a renderer's set-up, and Table 3 builds one per capture); a
+        # scene that fills it is rendered again with the default (_update), so nothing is dropped.
+        self._model = model
+        self._r = mujoco.Renderer(model, height=height, width=width, max_geom=max(1000, 4 * model.ngeom + 500))
         self.width, self.height = width, height
         self._far = float(model.vis.map.zfar * model.stat.extent)
         self._opt = mujoco.MjvOption()
@@ -30,6 +34,15 @@ class Renderer:
 
     def _update(self, data: mujoco.MjData, camera: str | int) -> None:
         self._r.update_scene(data, camera=camera, scene_option=self._opt)
+        if self._r.scene.ngeom >= self._r.scene.maxgeom and self._r.scene.maxgeom < 10000:
+            depth, seg = self._r._depth_rendering, self._r._segmentation_rendering
+            self._r.close()
+            self._r = mujoco.Renderer(self._model, height=self.height, width=self.width)
+            if depth:
+                self._r.enable_depth_rendering()
+            if seg:
+                self._r.enable_segmentation_rendering()
+            self._r.update_scene(data, camera=camera, scene_option=self._opt)
         flags = self._r.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0

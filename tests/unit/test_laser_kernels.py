@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sim.laser import _surface_normals
-from sim.laser_kernels import _srgb_numpy, srgb_encode, srgb_tables, surface_normals
+from sim.laser_kernels import _srgb_numpy, finite_points, srgb_encode, srgb_tables, surface_normals
 
 
 def _points(rng, H=37, W=53):
@@ -66,7 +66,28 @@ def test_srgb_encode_equals_the_formula():
     assert srgb_encode(img).tobytes() == _srgb_numpy(np.clip(img, 0.0, 1.0)).tobytes()
     assert srgb_encode(img[:, ::2]).tobytes() == _srgb_numpy(np.clip(img[:, ::2], 0.0, 1.0)).tobytes()
     assert srgb_encode(np.array([0.5, np.nan])) is None  # NaN: numpy's steps decide
-    assert srgb_encode(img.astype(np.float32)) is None
+    assert srgb_encode(img.astype(np.float16)) is None
+
+
+def test_srgb_encode_equals_the_formula_in_float32():
+    rng = np.random.default_rng(2)
+    thr, _ = srgb_tables(np.float32)
+    assert thr.dtype == np.float32
+    x = np.concatenate([rng.uniform(-0.1, 1.1, 200_000).astype(np.float32), rng.uniform(0, 0.004, 50_000).astype(np.float32),
+                        thr, np.nextafter(thr, np.float32(-1)), np.nextafter(thr, np.float32(2)),
+                        np.array([0.0, -0.0, 1.0, 0.0031308, np.inf, -np.inf, 1e-30], np.float32)])
+    assert x.dtype == np.float32
+    assert srgb_encode(x).tobytes() == _srgb_numpy(np.clip(x, 0.0, 1.0)).tobytes()
+    img = rng.uniform(-0.05, 1.05, (48, 64, 3)).astype(np.float32)
+    assert srgb_encode(img).tobytes() == _srgb_numpy(np.clip(img, 0.0, 1.0)).tobytes()
+
+
+def test_finite_points_equal_numpy():
+    rng = np.random.default_rng(3)
+    P = rng.standard_normal((20, 30, 3))
+    P[rng.random(P.shape) < 0.1] = np.nan
+    P[rng.random(P.shape) < 0.05] = np.inf
+    assert np.array_equal(finite_points(P), np.isfinite(P).all(axis=-1))
 
 
 def test_laser_camera_encode_uses_the_table_and_keeps_its_bytes():
@@ -80,3 +101,4 @@ def test_laser_camera_encode_uses_the_table_and_keeps_its_bytes():
     x = np.clip(img, 0.0, 1.0)
     with np.errstate(invalid="ignore"):
         assert cam.encode(img).tobytes() == _srgb_numpy(x).tobytes()
+
