@@ -24,20 +24,32 @@ class Renderer:
         # to allocate, a quarter of a renderer's set-up, and Table 3 builds one per capture); a
         # scene that fills it is rendered again with the default (_update), so nothing is dropped.
         self._model = model
-        self._r = mujoco.Renderer(model, height=height, width=width, max_geom=max(1000, 4 * model.ngeom + 500))
         self.width, self.height = width, height
+        self._r = self._make(max(1000, 4 * model.ngeom + 500))
         self._far = float(model.vis.map.zfar * model.stat.extent)
         self._opt = mujoco.MjvOption()
         # Terrain/props (0, 1) and robot visuals (2); hide collision proxies (3) and sites.
         self._opt.geomgroup[:] = [1, 1, 1, 0, 0, 0]
         self._opt.sitegroup[:] = 0
 
+    def _make(self, max_geom: int) -> mujoco.Renderer:
+        """A mujoco.Renderer without a shadow map: shadows are never drawn here (``_update``), and
+        the map's 4096^2 texture is 50 of the ~65 ms of CPU an MjrContext takes to make. The
+        model's ``shadowsize`` is restored at once (the context is made in the constructor)."""
+        q = self._model.vis.quality
+        size = int(q.shadowsize)
+        q.shadowsize = 0
+        try:
+            return mujoco.Renderer(self._model, height=self.height, width=self.width, max_geom=max_geom)
+        finally:
+            q.shadowsize = size
+
     def _update(self, data: mujoco.MjData, camera: str | int) -> None:
         self._r.update_scene(data, camera=camera, scene_option=self._opt)
         if self._r.scene.ngeom >= self._r.scene.maxgeom and self._r.scene.maxgeom < 10000:
             depth, seg = self._r._depth_rendering, self._r._segmentation_rendering
             self._r.close()
-            self._r = mujoco.Renderer(self._model, height=self.height, width=self.width)
+            self._r = self._make(10000)
             if depth:
                 self._r.enable_depth_rendering()
             if seg:
