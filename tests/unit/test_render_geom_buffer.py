@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 
-def test_renderer_redraws_a_scene_that_fills_its_geom_buffer():
+def test_renderer_redraws_a_scene_that_fills_its_geom_buffer(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo logs the full buffer's warning to MUJOCO_LOG.TXT in the working directory
     import mujoco
 
     from sim.render import Renderer
