@@ -54,7 +54,7 @@ import numpy as np
 from core.errors import WheelsimError
 from core.frame import CameraIntrinsics, depth_to_points
 from sim.laser_camera import LaserCamera, Motion, form_image
-from sim.laser_kernels import finite_points
+from sim.laser_kernels import finite_points, sheet_band
 from sim.laser_optics import exposure_for
 from sim.laser_geometry import (DepthMapOcclusion, EmitterOcclusion, LaserEmitter, LaserTruth, NoOcclusion,  # noqa: F401
                                 RaycastOcclusion, check_T, laser_truth, sheet_plane)
@@ -146,7 +146,7 @@ def composite_laser(rgb: np.ndarray, depth: np.ndarray, intr: CameraIntrinsics, 
                     emitters: Sequence[tuple[LaserEmitter, np.ndarray]], occlusion: EmitterOcclusion,
                     camera: LaserCamera, rng: np.random.Generator, ambient_lux: float = 600.0,
                     albedo: np.ndarray | None = None, motion: Motion | None = None,
-                    render_intrinsics: CameraIntrinsics | None = None) -> LaserImage:
+                    render_intrinsics: CameraIntrinsics | None = None, band_kernel: bool = True) -> LaserImage:
     """Composite the stripes of one or more line lasers into an RGB render (see the module docstring).
 
     Args:
@@ -167,6 +167,8 @@ def composite_laser(rgb: np.ndarray, depth: np.ndarray, intr: CameraIntrinsics, 
             ``intr``'s: a guard band for the distortion and/or a supersampled grid for the
             ``antialias`` stage (:func:`sim.laser_camera.guard_band_intrinsics`). The light
             transport runs on that grid; the image comes out at ``intr``.
+        band_kernel: each sheet's band and widened profile in one numba pass
+            (:func:`sim.laser_kernels.sheet_band`, the same bytes); False: numpy's steps.
 
     Returns:
         The composited image and the exact lit mask (in the distorted image when the camera's
@@ -217,13 +219,18 @@ def composite_laser(rgb: np.ndarray, depth: np.ndarray, intr: CameraIntrinsics, 
         # Only pixels near the sheet need the emitter-frame coordinates: the signed distance ``s`` and
         # the widened profile are computed on the full frame, the fan angle on the band (for speed).
         s = rel @ n_sheet
-        r = np.sqrt(np.einsum("...i,...i->...", rel, rel))
-        sig = 0.5 * em.half_width(r)
         dsdu = du @ n_sheet
         dsdv = dv @ n_sheet
-        foot = np.nan_to_num(dsdu ** 2 + dsdv ** 2, nan=0.0)
-        sig_eff = np.sqrt(sig ** 2 + foot * (1.0 / 12.0 + camera.psf_sigma_px ** 2))
-        vi, ui = np.nonzero(finite & (np.abs(s) < 4.0 * sig_eff))
+        if band_kernel and P.dtype == np.float64:  # the same bytes in one pass (laser_kernels.sheet_band)
+            r, sig_eff, band = sheet_band(P, O, s, dsdu, dsdv, finite, em.waist_m, em.divergence_rad,
+                                          camera.psf_sigma_px)
+        else:
+            r = np.sqrt(np.einsum("...i,...i->...", rel, rel))
+            sig = 0.5 * em.half_width(r)
+            foot = np.nan_to_num(dsdu ** 2 + dsdv ** 2, nan=0.0)
+            sig_eff = np.sqrt(sig ** 2 + foot * (1.0 / 12.0 + camera.psf_sigma_px ** 2))
+            band = finite & (np.abs(s) < 4.0 * sig_eff)
+        vi, ui = np.nonzero(band)
         loc = rel[vi, ui] @ R_we  # emitter-frame coordinates (x fan, y normal, z forward)
         keep = (loc[:, 2] > 0) & (np.abs(np.arctan2(loc[:, 0], loc[:, 2])) <= 0.5 * em.fan_angle_rad)
         vi, ui = vi[keep], ui[keep]

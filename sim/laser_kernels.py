@@ -191,3 +191,49 @@ def finite_points(P: np.ndarray) -> np.ndarray:
     f &= np.isfinite(P[..., 1])
     f &= np.isfinite(P[..., 2])
     return f
+
+
+def sheet_band(P: np.ndarray, O: np.ndarray, s: np.ndarray, dsdu: np.ndarray, dsdv: np.ndarray, finite: np.ndarray,
+               waist_m: float, divergence_rad: float, psf_sigma_px: float):
+    """(r, sig_eff, band) of one emitter in ``sim.laser.composite_laser``, its numpy steps' bytes:
+    ``r = sqrt(einsum(rel, rel))`` (rel = P - O), the footprint-widened profile ``sig_eff =
+    sqrt((0.5 half_width(r))^2 + nan_to_num(dsdu^2 + dsdv^2) (1/12 + psf^2))`` and the band
+    ``finite & (|s| < 4 sig_eff)``, in one pass instead of ~15 full-frame float64 passes.
+    ``s``, ``dsdu``, ``dsdv`` stay numpy's (matrix products, whose summation order is BLAS's)."""
+    H, W = s.shape
+    r = np.empty((H, W), np.float64)
+    se = np.empty((H, W), np.float64)
+    band = np.empty((H, W), np.bool_)
+    _band(np.ascontiguousarray(P), float(O[0]), float(O[1]), float(O[2]), np.ascontiguousarray(s),
+          np.ascontiguousarray(dsdu), np.ascontiguousarray(dsdv), np.ascontiguousarray(finite),
+          float(waist_m) ** 2, float(divergence_rad), 1.0 / 12.0 + float(psf_sigma_px) ** 2, r, se, band)
+    return r, se, band
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _band(P, o0, o1, o2, s, dsdu, dsdv, finite, w2, div, c, r_out, se_out, band_out):
+    """The per-pixel steps of :func:`sheet_band`, in numpy's order of operations (``einsum`` over
+    the 3-axis: ``(a0^2 + a2^2) + a1^2``; ``r * 0.5 * div`` left to right; ``nan_to_num``: NaN -> 0,
+    +-inf -> +-max float)."""
+    H, W = s.shape
+    big = np.finfo(np.float64).max
+    for v in range(H):
+        for u in range(W):
+            a0 = P[v, u, 0] - o0
+            a1 = P[v, u, 1] - o1
+            a2 = P[v, u, 2] - o2
+            r = np.sqrt((a0 * a0 + a2 * a2) + a1 * a1)
+            t = (r * 0.5) * div
+            sig = 0.5 * np.sqrt(w2 + t * t)
+            du, dv = dsdu[v, u], dsdv[v, u]
+            f = du * du + dv * dv
+            if f != f:
+                f = 0.0
+            elif f == np.inf:
+                f = big
+            elif f == -np.inf:
+                f = -big
+            se = np.sqrt(sig * sig + f * c)
+            r_out[v, u] = r
+            se_out[v, u] = se
+            band_out[v, u] = finite[v, u] and abs(s[v, u]) < 4.0 * se

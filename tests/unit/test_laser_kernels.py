@@ -102,3 +102,50 @@ def test_laser_camera_encode_uses_the_table_and_keeps_its_bytes():
     with np.errstate(invalid="ignore"):
         assert cam.encode(img).tobytes() == _srgb_numpy(x).tobytes()
 
+
+
+@pytest.mark.parametrize("webcam", [False, True])
+def test_composite_laser_band_kernel_keeps_the_image(webcam):
+    from sim.laser import LaserCamera, composite_laser
+    from sim.laser_scene import build_laser_scene, load_rig
+    from sim.render import Renderer
+
+    rig = load_rig("mecanum_robot")
+    cam = LaserCamera.webcam() if webcam else LaserCamera()
+    rin = cam.render_intrinsics(rig.intrinsics) if webcam else rig.intrinsics
+    from dataclasses import replace
+
+    sc = build_laser_scene(replace(rig, intrinsics=rin))
+    with Renderer(sc.model, rin.width, rin.height) as r:
+        rgb, depth = r.rgb(sc.data, sc.camera), r.depth(sc.data, sc.camera)
+    pairs = [(rig.emitter("laser"), sc.T_world_emitter("laser"))]
+    out = [composite_laser(rgb, depth, rig.intrinsics, sc.T_world_cam, pairs, sc.caster(), cam, np.random.default_rng(4),
+                           render_intrinsics=rin if webcam else None, band_kernel=k) for k in (True, False)]
+    assert out[0].lit.any()
+    for f in ("rgb", "laser", "lit", "surface"):
+        assert getattr(out[0], f).tobytes() == getattr(out[1], f).tobytes(), f
+    assert out[0].exposure == out[1].exposure
+
+
+def test_sheet_band_equals_numpy_on_random_data():
+    from sim.laser_kernels import sheet_band
+
+    rng = np.random.default_rng(5)
+    P = rng.standard_normal((30, 40, 3)) * 2.0
+    P[rng.random((30, 40)) < 0.1] = np.nan
+    O = np.array([0.1, -0.2, 0.3])
+    rel = P - O
+    s, dsdu, dsdv = rng.standard_normal((3, 30, 40)) * 0.02
+    dsdu[rng.random((30, 40)) < 0.1] = np.nan
+    dsdv[0, 0] = np.inf
+    finite = finite_points(P)
+    r, se, band = sheet_band(P, O, s, dsdu, dsdv, finite, 0.001, 0.002, 0.7)
+    want_r = np.sqrt(np.einsum("...i,...i->...", rel, rel))
+    sig = 0.5 * np.sqrt(0.001 ** 2 + (want_r * 0.5 * 0.002) ** 2)
+    with np.errstate(over="ignore", invalid="ignore"):
+        foot = np.nan_to_num(dsdu ** 2 + dsdv ** 2, nan=0.0)
+        want_se = np.sqrt(sig ** 2 + foot * (1.0 / 12.0 + 0.7 ** 2))
+    m = finite
+    assert r[m].tobytes() == want_r[m].tobytes() and se[m].tobytes() == want_se[m].tobytes()
+    assert np.array_equal(band, finite & (np.abs(s) < 4.0 * want_se))
+    assert band.any()
