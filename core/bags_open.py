@@ -63,11 +63,24 @@ def _build_typestore(connections, is2: bool, default_typestore):
     return typestore
 
 
+def _rosbags_0_11() -> bool:
+    from importlib.metadata import version
+
+    return version("rosbags").startswith("0.11.")
+
+
+#: ``_open`` below replaces rosbags 0.11's (pyproject pins 0.11.9); another version keeps its own.
+_REPLACES_OPEN = _rosbags_0_11()
+
+
 class CachedAnyReader(AnyReader):
     """``rosbags.highlevel.AnyReader`` whose type store comes from a process-wide cache keyed by
-    the bag's message definitions (see the module's docstring); otherwise the same reader."""
+    the bag's message definitions (see the module's docstring); otherwise the same reader (and
+    exactly rosbags' own under a rosbags other than 0.11, whose ``_open`` this one mirrors)."""
 
     def _open(self) -> None:
+        if not _REPLACES_OPEN:
+            return super()._open()
         assert self.stack
         for reader in self.readers:
             self.stack.enter_context(reader)
