@@ -32,6 +32,7 @@ import math
 
 import numpy as np
 
+from perception.ramp import kernels
 from perception.ramp.hinge import hinge_level
 from perception.ramp.incline import Context, InclinePlane, height_fit
 from perception.ramp.params import verdict
@@ -88,13 +89,14 @@ def _spacing(prep: Prepared, idx: list[int], s_all: np.ndarray) -> list[float]:
     return np.where(prep.valid[nb], off, 0.0).max(axis=1).tolist()
 
 
-def _landing(ctx: Context, band: np.ndarray, s_all, h_all, d_all, side: float, h_end: float,
-             tol: float, tan_t: float, n_ramp: np.ndarray) -> float | None:
-    """Height of a level landing in ``band`` (beyond one end of the incline), or None.
+def _landing(ctx: Context, sel: np.ndarray, s_all, h_all, d_all, side: float,
+             tan_t: float, n_ramp: np.ndarray) -> float | None:
+    """Height of a level landing among the candidates ``sel`` (beyond one end of the incline), or None.
 
-    Candidates are the band's points without a wall-like normal whose height is within ``tol``
-    of ``h_end``, the plane's height at the incline's end (a flush landing lies there; the floor
-    beside a narrow upper landing, or a lower floor, does not). The outer half of the candidates
+    Candidates (:func:`perception.ramp.kernels.plan_bands`) are the band's points without a
+    wall-like normal whose height is within a tolerance of the plane's height at the incline's
+    end (a flush landing lies there; the floor beside a narrow upper landing, or a lower floor,
+    does not). The outer half of the candidates
     along the run (farther from the incline) is a landing when it lies at one height
     (interquartile range under 5 cm) and that level explains it at least twice as well as the
     ramp's plane does, with a margin of ``LANDING_MIN_OFFSET_M`` (median residuals), or when
@@ -103,7 +105,6 @@ def _landing(ctx: Context, band: np.ndarray, s_all, h_all, d_all, side: float, h
     not required: far landings are often too thin in the image for the normal window, and near
     the crease their normals blend with the ramp's.
     """
-    sel = np.nonzero(band & ctx.cand & (np.abs(h_all - np.float32(h_end)) < np.float32(tol)))[0]
     k = len(sel)
     if k < 12:
         return None
@@ -168,38 +169,31 @@ def build_detection(ctx: Context, pl: InclinePlane, taken: np.ndarray | None):
         l = _cross(up, g)
     G = np.array([g, l, up, n], dtype=np.float32) @ P3  # (4, M): s, q, h, n.p
     s_all, q_all, h_all = G[0], G[1], G[2]
-    d_all = G[3] - np.float32(dpl)
     seed = pl.inliers
     Gs = np.take(G, seed, axis=1)
     (s0, q0), (s1, q1) = Gs[:2].min(axis=1).tolist(), Gs[:2].max(axis=1).tolist()
     n_g = float(n @ g)  # = -sin(tilt)
     thr = ctx.thr
-    absd = np.abs(d_all)
     S, F = p.landing_search_m, p.landing_flush_m
-    inq = (q_all >= np.float32(q0)) & (q_all <= np.float32(q1))
     # a flush landing meets the plane within ~F (+ the normals' blur) of the inliers' ends
     tan_t = math.tan(pl.tilt)
     tol = 0.02 + (F + 0.15) * tan_t
     h_at = lambda s_: (dpl - n_g * s_) / n_up  # noqa: E731  (plane height along g)
-    h_low = _landing(ctx, inq & (s_all < np.float32(s0)) & (s_all >= np.float32(s0 - S)), s_all, h_all, d_all, 1.0,
-                     h_at(s0), tol, tan_t, n)
-    h_up = _landing(ctx, inq & (s_all > np.float32(s1)) & (s_all <= np.float32(s1 + S)), s_all, h_all, d_all, -1.0,
-                    h_at(s1), tol, tan_t, n)
+    f32 = np.float32
+    # one pass: the distance to the plane, the inliers' lateral extent and each end's landing band
+    d_all, inq, sel_lo, sel_hi = kernels.plan_bands(
+        G, f32(dpl), f32(q0), f32(q1), f32(s0 - S), f32(s0), f32(s1), f32(s1 + S), ctx.cand,
+        f32(h_at(s0)), f32(h_at(s1)), f32(tol))
+    h_low = _landing(ctx, sel_lo, s_all, h_all, d_all, 1.0, tan_t, n)
+    h_up = _landing(ctx, sel_hi, s_all, h_all, d_all, -1.0, tan_t, n)
     # Assignment: near the plane, closer to it than to a landing, connected to the inliers;
     # beyond an end without a landing found, points with a level normal are not the ramp's (they
     # would spill onto an unseen landing, which is within the threshold of the plane near it).
-    A = prep.valid & (absd < thr)
-    if h_low is None:
-        A &= ~(ctx.level & (s_all < np.float32(s0)))
-    if h_up is None:
-        A &= ~(ctx.level & (s_all > np.float32(s1)))
-    if taken is not None:
-        A &= ~taken
-    if h_low is not None:
-        A &= absd < np.abs(h_all - np.float32(h_low))
-    if h_up is not None:
-        A &= absd < np.abs(h_all - np.float32(h_up))
-    lab, nl = prep.components(A)
+    A = np.empty(len(d_all), np.uint8)
+    kernels.assign_mask(G, d_all, thr, prep.valid, ctx.level, taken if taken is not None else prep.valid,
+                        taken is not None, h_low is not None, f32(s0), f32(h_low if h_low is not None else 0.0),
+                        h_up is not None, f32(s1), f32(h_up if h_up is not None else 0.0), A)
+    lab, nl = prep.components(A.view(bool))
     cnt = np.bincount(lab[seed], minlength=nl + 1)
     cnt[0] = 0
     keep = np.nonzero(cnt >= max(3, 0.05 * len(seed)))[0]
@@ -243,10 +237,8 @@ def build_detection(ctx: Context, pl: InclinePlane, taken: np.ndarray | None):
         inR = np.zeros(len(prep.valid), bool)
         inR[R] = True
         for flush, lo_, hi_ in ((low_flush, sR_lo - S, sR_lo - 0.05), (up_flush, sR_hi + 0.05, sR_hi + S)):
-            if not flush:
-                beyond = inq & prep.valid & ~inR & (s_all >= np.float32(lo_)) & (s_all <= np.float32(hi_))
-                if np.count_nonzero(beyond) >= 12:
-                    return None, R, R[:0], "blocked_end"
+            if not flush and kernels.count_beyond(s_all, inq, prep.valid, inR, f32(lo_), f32(hi_)) >= 12:
+                return None, R, R[:0], "blocked_end"
     # An end without a flush landing in the band beyond the inliers may still run onto one inside
     # the ramp's own points: a level surface is within the distance threshold of the plane for
     # thr / tan(tilt) past the crease (0.3-0.5 m at 4 m range), so those points joined the ramp.
@@ -368,7 +360,18 @@ def _side_extremes(ctx: Context, s, q, idx, g, l, n, dpl, h_low, h_up):
     s_ext = np.concatenate([s[first], s[last]]).astype(np.float64)
     q_ext = np.concatenate([q[first], q[last]]).astype(np.float64)
     prep = ctx.prep
-    if prep.has_pixels:
+    if prep.has_pixels and prep.src[0] == "depth":
+        # one pass over the pixels of a depth image (kernels.side_refine: the steps below, fused)
+        qc = 0.5 * (_med(q[first]) + _med(q[last]))
+        _, dimg, intr, bs = prep.src
+        sign = np.ones(2 * nk)
+        sign[:nk] = -1.0
+        kernels.side_refine(dimg, cells, prep.shape[1], bs, max(1, bs // 4), float(intr.cx), float(intr.cy),
+                            float(intr.fx), float(intr.fy), np.array([l, n, ctx.up, g]), float(dpl),
+                            ctx.thr[cells].astype(np.float64), sign, qc, h_low is not None,
+                            0.0 if h_low is None else float(h_low), h_up is not None,
+                            0.0 if h_up is None else float(h_up), s_ext, q_ext)
+    elif prep.has_pixels:
         qc = 0.5 * (_med(q[first]) + _med(q[last]))
         thr_c = ctx.thr[cells].astype(np.float64)[:, None]  # the cell's threshold for its pixels
         sign = np.ones((2 * nk, 1))

@@ -1,0 +1,165 @@
+"""One-pass numba kernels of the incline detector's per-point steps (issue 15's speed target).
+
+Written by hand for speed: the detector is bound by numpy's per-call overhead (a few
+microseconds a call on arrays of 4,800 grid cells, or a few hundred pixels), and these steps were
+chains of 5-20 element-wise numpy calls each allocating a temporary. Each kernel repeats the
+replaced operations element by element in the same precision and order (float32 where the
+numpy code computed in float32, float64 where it did), without fast-math (no contraction into
+fused multiply-adds), so the results are the same bytes (tests/unit/test_ramp_kernels.py compares
+each kernel with the numpy steps it replaces). Reductions whose result depends on the summation
+order (means, matrix products) stay in numpy. Compiled on first use and cached on disk
+(``perception/ramp/__pycache__``).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, nogil=True)
+def present_mean_holes(src, db, ci, cj, rb, s, need):
+    """Mean of the pixels with a return (> 0; NaN fails) of the ``rb`` x ``s`` blocks (ci, cj)
+    of ``src``, written into ``db`` (NaN where fewer than ``need`` return).
+
+    The sum is taken in float64 over at most a few dozen float32 depths of one block: every
+    partial sum is exact there (24-bit significands within a few binades need < 40 bits), so the
+    order of summation does not matter and the result is numpy's ``sum(dtype=float64)``."""
+    for k in range(len(ci)):
+        r0 = ci[k] * rb
+        c0 = cj[k] * s
+        cnt = 0
+        tot = 0.0
+        for a in range(rb):
+            for b in range(s):
+                v = src[r0 + a, c0 + b]
+                if v > np.float32(0.0):
+                    cnt += 1
+                    tot += np.float64(v)
+        if cnt >= need:
+            db[ci[k], cj[k]] = np.float32(tot / max(cnt, 1))
+        else:
+            db[ci[k], cj[k]] = np.float32(np.nan)
+
+
+@numba.njit(cache=True, nogil=True)
+def plan_bands(G, dpl, q0, q1, lo_a, lo_b, hi_a, hi_b, cand, h_lo_end, h_hi_end, tol):
+    """The plane's signed distance ``d = G[3] - dpl`` (float32), the cells within the inliers'
+    lateral extent (``q0 <= q <= q1``) and the landing candidates beyond each end: cells with
+    ``lo_a <= s < lo_b`` (low end) or ``hi_a < s <= hi_b`` (high end), inside that extent, in
+    ``cand`` and within ``tol`` of that end's plane height (ascending indices, as np.nonzero).
+    All thresholds float32, as the numpy code compared them."""
+    M = G.shape[1]
+    d = np.empty(M, np.float32)
+    inq = np.empty(M, np.bool_)
+    lo = np.empty(M, np.int64)
+    hi = np.empty(M, np.int64)
+    nlo = 0
+    nhi = 0
+    for i in range(M):
+        s = G[0, i]
+        q = G[1, i]
+        h = G[2, i]
+        d[i] = G[3, i] - dpl
+        iq = (q >= q0) and (q <= q1)
+        inq[i] = iq
+        if iq and cand[i]:
+            if s < lo_b and s >= lo_a and abs(h - h_lo_end) < tol:
+                lo[nlo] = i
+                nlo += 1
+            if s > hi_a and s <= hi_b and abs(h - h_hi_end) < tol:
+                hi[nhi] = i
+                nhi += 1
+    return d, inq, lo[:nlo].copy(), hi[:nhi].copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def assign_mask(G, d, thr, valid, level, taken, use_taken, has_lo, s0, h_lo, has_hi, s1, h_hi, out):
+    """The ramp's candidate cells (``rectangle.build_detection``'s mask ``A``) into ``out``
+    (uint8, 1 = in): valid, ``|d| < thr``; without a landing at an end, no level normal beyond
+    that end (``s < s0`` / ``s > s1``); with one, closer to the plane than to the landing's level;
+    not ``taken``. Float32 throughout."""
+    M = d.shape[0]
+    for i in range(M):
+        ad = abs(d[i])
+        ok = valid[i] and ad < thr[i]
+        if ok:
+            s = G[0, i]
+            h = G[2, i]
+            if has_lo:
+                ok = ad < abs(h - h_lo)
+            elif level[i] and s < s0:
+                ok = False
+        if ok:
+            if has_hi:
+                ok = ad < abs(G[2, i] - h_hi)
+            elif level[i] and G[0, i] > s1:
+                ok = False
+        if ok and use_taken and taken[i]:
+            ok = False
+        out[i] = 1 if ok else 0
+
+
+@numba.njit(cache=True, nogil=True)
+def count_beyond(s, inq, valid, inR, lo, hi):
+    """Cells within the inliers' lateral extent, valid, not the ramp's, with ``lo <= s <= hi``."""
+    n = 0
+    for i in range(s.shape[0]):
+        if inq[i] and valid[i] and not inR[i] and s[i] >= lo and s[i] <= hi:
+            n += 1
+    return n
+
+
+@numba.njit(cache=True, nogil=True)
+def side_refine(d, cells, w, s, st, cx, cy, fx, fy, Wm, dpl, thr_c, sign, qc,
+                has_lo, h_lo, has_hi, h_hi, s_ext, q_ext):
+    """Full-resolution refinement of the side extremes on a depth image (``rectangle._side_extremes``
+    with ``Prepared.pixel_dots``): for each cell, the pixels of its 3 x 3 block neighbourhood
+    (every ``st``-th pixel) on the plane (``|n.p - dpl| < thr_c``) and closer to it than to a
+    landing's level; the one farthest out (``(q - qc) sign`` largest and > 0, the first in
+    row-major order on ties, as np.argmax) replaces the cell's extreme in ``s_ext``, ``q_ext``.
+    ``Wm`` rows: l, n, up, g (float64); each pixel's dot ``w . p = z (w0 x~ + w1 y~ + w2)``.
+    Returns the (len(cells),) bool of the cells refined."""
+    H = d.shape[0]
+    Wd = d.shape[1]
+    n = cells.shape[0]
+    m = (3 * s - 1) // st + 1
+    hit = np.zeros(n, np.bool_)
+    for k in range(n):
+        ci = cells[k] // w
+        cj = cells[k] - ci * w
+        best = -np.inf
+        bs = 0.0
+        bq = 0.0
+        for a in range(m):
+            r = ci * s - s + a * st
+            rin = r >= 0 and r < H
+            rc = min(max(r, 0), H - 1)
+            yt = (rc - cy) / fy
+            for b in range(m):
+                c = cj * s - s + b * st
+                cin = c >= 0 and c < Wd
+                if not (rin and cin):
+                    continue  # NaN in the numpy code: no comparison holds
+                z = np.float64(d[rc, c])
+                xt = (c - cx) / fx
+                dq = z * (Wm[0, 0] * xt + Wm[0, 1] * yt + Wm[0, 2])
+                dd = abs(z * (Wm[1, 0] * xt + Wm[1, 1] * yt + Wm[1, 2]) - dpl)
+                if not dd < thr_c[k]:
+                    continue
+                if has_lo or has_hi:
+                    dh = z * (Wm[2, 0] * xt + Wm[2, 1] * yt + Wm[2, 2])
+                    if has_lo and not dd < abs(dh - h_lo):
+                        continue
+                    if has_hi and not dd < abs(dh - h_hi):
+                        continue
+                val = (dq - qc) * sign[k]
+                if val > 0 and val > best:
+                    best = val
+                    bq = dq
+                    bs = z * (Wm[3, 0] * xt + Wm[3, 1] * yt + Wm[3, 2])
+        if best > -np.inf:
+            hit[k] = True
+            s_ext[k] = bs
+            q_ext[k] = bq
+    return hit
