@@ -40,9 +40,12 @@ def height_fit(X: np.ndarray, g: np.ndarray, l: np.ndarray, up: np.ndarray,
     same plane as the orthogonal fit on exact data. Normal equations solved by Cramer's rule:
     one matrix product instead of an eigen-decomposition's per-call overhead. Returns (unit
     up-facing normal, d)."""
-    W = np.array([g, l, up]) @ X  # (3, k): s, q, h
-    s_, q_, h_ = W
-    A = np.stack([s_, q_, np.ones_like(s_)])
+    # A = [s; q; 1]: the first two rows of the projection written in place (np.stack and
+    # ones_like cost more than the product here); the same values, the same matrix products
+    A = np.empty((3, X.shape[1]))
+    np.matmul(np.array([g, l, up]), X, out=A)  # (3, k): s, q, h
+    h_ = A[2].copy()
+    A[2] = 1.0
     Aw = A * wt if wt is not None else A
     M = Aw @ A.T
     r = Aw @ h_

@@ -163,3 +163,57 @@ def side_refine(d, cells, w, s, st, cx, cy, fx, fy, Wm, dpl, thr_c, sign, qc,
             s_ext[k] = bs
             q_ext[k] = bq
     return hit
+
+
+@numba.njit(cache=True, nogil=True)
+def grid_cells(db, ray, xs, ys, max_r, rel, min_support):
+    """The grid of a depth image's block means ``db`` (``preprocess._grid_from_depth`` after the
+    block means): range ``rr = db ray``, valid where ``0.05 < rr <= max_r``; with
+    ``min_support`` > 0 a cell stays valid when at least that many of its 4 grid neighbours are
+    valid and within ``rel`` of its range (both directions of a pair tested against each end's
+    own tolerance, as ``preprocess._outliers_ok``); then range and points zeroed where invalid.
+    Float32 throughout. Returns (cells valid before the outlier test, valid after, valid (h, w),
+    rr (h, w), P3 (3, h, w))."""
+    h, w = db.shape
+    rr = np.empty((h, w), np.float32)
+    v0 = np.empty((h, w), np.bool_)
+    n0 = 0
+    for i in range(h):
+        for j in range(w):
+            r = db[i, j] * ray[i, j]
+            rr[i, j] = r
+            ok = r > np.float32(0.05) and r <= max_r
+            v0[i, j] = ok
+            n0 += ok
+    valid = np.empty((h, w), np.bool_)
+    n1 = 0
+    for i in range(h):
+        for j in range(w):
+            ok = v0[i, j]
+            if ok and min_support > 0:
+                r = rr[i, j]
+                tol = r * rel
+                sup = 0
+                if j > 0 and v0[i, j - 1] and abs(r - rr[i, j - 1]) <= tol:
+                    sup += 1
+                if j + 1 < w and v0[i, j + 1] and abs(rr[i, j + 1] - r) <= tol:
+                    sup += 1
+                if i > 0 and v0[i - 1, j] and abs(r - rr[i - 1, j]) <= tol:
+                    sup += 1
+                if i + 1 < h and v0[i + 1, j] and abs(rr[i + 1, j] - r) <= tol:
+                    sup += 1
+                ok = sup >= min_support
+            valid[i, j] = ok
+            n1 += ok
+    P3 = np.empty((3, h, w), np.float32)
+    for i in range(h):
+        for j in range(w):
+            z = np.float32(0.0)
+            if valid[i, j]:
+                z = db[i, j]
+            else:
+                rr[i, j] = np.float32(0.0)
+            P3[0, i, j] = z * xs[j]  # 0 * x~ (-0.0 left of the centre, as numpy's product)
+            P3[1, i, j] = z * ys[i]
+            P3[2, i, j] = z
+    return n0, n1, valid, rr, P3

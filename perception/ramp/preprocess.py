@@ -38,6 +38,7 @@ from scipy.spatial import cKDTree
 
 from core.errors import WheelsimError
 from core.frame import CameraIntrinsics, Frame
+from perception.ramp import kernels
 from perception.ramp.params import RampParams
 from perception.ramp.pinhole import grid_intrinsics, lattice_intrinsics, pad_top, splat_depth, virtual_intrinsics
 
@@ -320,13 +321,8 @@ def _present_mean(src: np.ndarray, w: int, h: int, rb: int, s: int) -> np.ndarra
         holed = ~(db > np.float32(0.0))  # NaN: a pixel missing; <= 0: no return in the mix
     if holed.any():
         ci, cj = np.nonzero(holed)
-        vals = src[: h * rb, : w * s].reshape(h, rb, w, s)[ci, :, cj, :].reshape(len(ci), rb * s)
-        with np.errstate(invalid="ignore"):
-            ok = vals > np.float32(0.0)
-        cnt = ok.sum(axis=1)
-        total = np.where(ok, vals, np.float32(0.0)).sum(axis=1, dtype=np.float64)
-        good = cnt >= MIN_CELL_SHARE * rb * s - 1e-9
-        db[ci, cj] = np.where(good, total / np.maximum(cnt, 1), np.nan).astype(np.float32)
+        # the blocks with a hole, averaged over their pixels present in one pass (kernels.py)
+        kernels.present_mean_holes(src, db, ci, cj, rb, s, MIN_CELL_SHARE * rb * s - 1e-9)
     return db
 
 
@@ -349,22 +345,13 @@ def _grid_from_depth(depth, intr, params: RampParams, up) -> Prepared:
         db = _present_mean(d, w, h, s, s) if s > 1 else d.copy()
         row_c = (s - 1) / 2.0
     xs, ys, ray = _rays(w, h, s, float(intr.fx), float(intr.fy), float(intr.cx), float(intr.cy), row_c)
-    rr = db * ray
-    with np.errstate(invalid="ignore"):
-        valid = (rr > np.float32(0.05)) & (rr <= np.float32(params.max_range_m))
-    nvalid_pts = int(np.count_nonzero(valid))
-    if nvalid_pts == 0:
+    # range, distance cut, outliers (_outliers_ok) and the points in one pass (kernels.grid_cells)
+    n0, n1, valid, rr, P3 = kernels.grid_cells(db, ray, xs, ys, np.float32(params.max_range_m),
+                                               np.float32(params.outlier_jump_rel), int(params.outlier_min_support))
+    if n0 == 0:
         return Prepared(reason="all_nan" if not np.isfinite(d).any() else "too_few_points", up=up)
-    if params.outlier_min_support > 0:
-        valid &= _outliers_ok(rr, valid, params.outlier_jump_rel, params.outlier_min_support)
-    if int(np.count_nonzero(valid)) < MIN_POINTS:
+    if n1 < MIN_POINTS:
         return Prepared(reason="too_few_points", up=up)
-    rr = np.where(valid, rr, np.float32(0.0))
-    z = np.where(valid, db, np.float32(0.0))
-    P3 = np.empty((3, h, w), np.float32)
-    np.multiply(z, xs[None, :], out=P3[0])
-    np.multiply(z, ys[:, None], out=P3[1])
-    P3[2] = z
     M = h * w
     return Prepared(reason=None, up=up, P3=P3.reshape(3, M), valid=valid.reshape(-1), rng=rr.reshape(-1),
                     shape=(h, w), src=("depth", d, intr, s), rays=(xs, ys))

@@ -23,6 +23,10 @@ _ARRAY_FIELDS = {
     "travel_dir_cam": (3,), "left_edge_cam": (2, 3), "right_edge_cam": (2, 3),
 }
 _UNIT_FIELDS = {"normal_cam", "slope_vec_cam", "run_vec_cam", "travel_dir_cam"}
+_ARRAY_SLOTS, _ARRAY_SIZE = {}, 0  # field: (offset, size, shape) in RampDetection._from_detector's buffer
+for _k, _s in _ARRAY_FIELDS.items():
+    _ARRAY_SLOTS[_k] = (_ARRAY_SIZE, int(np.prod(_s)), _s)
+    _ARRAY_SIZE += int(np.prod(_s))
 
 
 @dataclass(frozen=True)
@@ -114,13 +118,17 @@ class RampDetection:
         """Fast construction for the detector's own output: the arrays are copied read-only and
         checked for finiteness in one pass (None if any is not finite); shapes, units and the
         verdict are right by construction (see :mod:`perception.ramp.rectangle`)."""
-        arrs = {k: np.array(kw[k], dtype=np.float64) for k in _ARRAY_FIELDS}
-        if not np.isfinite(np.concatenate([a.reshape(-1) for a in arrs.values()])).all():
+        # one float64 buffer holds every array (read-only views of it): one allocation and one
+        # finiteness pass instead of eleven copies and a concatenation
+        buf = np.empty(_ARRAY_SIZE)
+        for k, (o, n, shape) in _ARRAY_SLOTS.items():
+            buf[o:o + n] = np.reshape(kw[k], -1)
+        if not np.isfinite(buf).all():
             return None
+        buf.setflags(write=False)
         obj = object.__new__(cls)
-        for k, a in arrs.items():
-            a.setflags(write=False)
-            object.__setattr__(obj, k, a)
+        for k, (o, n, shape) in _ARRAY_SLOTS.items():
+            object.__setattr__(obj, k, buf[o:o + n].reshape(shape))
         for k in ("slope_rad", "cross_slope_rad", "width_m", "length_m"):
             object.__setattr__(obj, k, float(kw[k]))
         for k in ("ascending", "traversable", "near_flush", "far_flush"):

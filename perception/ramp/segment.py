@@ -24,6 +24,12 @@ from perception.ramp.params import RampParams
 from perception.ramp.preprocess import Prepared
 
 _K3 = np.ones((3, 3), np.uint8)
+
+
+def _cross(a, b) -> np.ndarray:
+    """np.cross of two 3-vectors (the same products and differences) without its ~20 us of
+    axis handling."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 #: A floor reference closer to the prior than this is not applied: the two agree within the fit's
 #: own precision (on the synthetic frames of tests/unit/test_ramp_level.py the fit lies 0.002-0.004
 #: deg from the true up, a bias of the block means), and every threshold it serves is >= 1 deg; so
@@ -60,9 +66,9 @@ def level_reference(prep: Prepared, params: RampParams) -> Prepared:
         return prep
     sel = np.nonzero(lab == k)[0]
     u0 = prep.up.astype(np.float64)
-    g = np.cross(u0, [1.0, 0.0, 0.0] if abs(u0[0]) < 0.9 else [0.0, 1.0, 0.0])
-    g /= np.linalg.norm(g)
-    l = np.cross(u0, g)
+    g = _cross(u0, [1.0, 0.0, 0.0] if abs(u0[0]) < 0.9 else [0.0, 1.0, 0.0])
+    g /= math.sqrt(float(g @ g))  # = np.linalg.norm (x.dot(x), then sqrt)
+    l = _cross(u0, g)
     X = np.take(prep.P3, sel, axis=1).astype(np.float64)
     r = prep.rng[sel].astype(np.float64)
     thr = params.dist_thr_m + params.dist_thr_r2 * r * r
