@@ -217,3 +217,45 @@ def grid_cells(db, ray, xs, ys, max_r, rel, min_support):
             P3[1, i, j] = z * ys[i]
             P3[2, i, j] = z
     return n0, n1, valid, rr, P3
+
+
+@numba.njit(cache=True, nogil=True)
+def inverse_depth_normals(Cs, Bs, valid, rr, xs, ys, k2half, fa, fb, g, lim_rel, N3, nvalid):
+    """``normals._normals_inverse_depth`` after its two box filters (``Cs``: the window's valid
+    count, ``Bs``: its sum of inverse depths): the mean inverse depth, its central differences
+    ``g`` cells either side (``fa``, ``fb``: the scale to ``d(1/z)/dx~``, ``d(1/z)/dy~``), the
+    normal ``-(a, b, c) / |(a, b, c)|`` where the cell's and its 4 stencil ends' windows are half
+    full (``Cs >= k2half``) and valid and no stencil end jumps in range by more than
+    ``lim_rel`` (the max-depth-change test); written into the interior of ``N3`` / ``nvalid``.
+    Float32 throughout, the numpy code's order of operations."""
+    h, w = valid.shape
+    Wm = np.empty((h, w), np.float32)
+    ok0 = np.empty((h, w), np.bool_)
+    for i in range(h):
+        for j in range(w):
+            c = Cs[i, j]
+            Wm[i, j] = Bs[i, j] / max(c, np.float32(1.0))
+            ok0[i, j] = c >= k2half and valid[i, j]
+    for i in range(g, h - g):
+        for j in range(g, w - g):
+            r = rr[i, j]
+            lim = r * lim_rel
+            r1 = rr[i - g, j]
+            r2 = rr[i + g, j]
+            r3 = rr[i, j - g]
+            r4 = rr[i, j + g]
+            hi = max(max(max(max(r, r1), r2), r3), r4)
+            lo = min(min(min(min(r, r1), r2), r3), r4)
+            a = (Wm[i, j + g] - Wm[i, j - g]) * fa
+            b = (Wm[i + g, j] - Wm[i - g, j]) * fb
+            c = Wm[i, j] - a * xs[j] - b * ys[i]
+            nn2 = a * a + b * b + c * c
+            good = (ok0[i, j] and ok0[i - g, j] and ok0[i + g, j] and ok0[i, j - g] and ok0[i, j + g]
+                    and nn2 > np.float32(0.0) and (hi - r) <= lim and (r - lo) <= lim)
+            inv_n = np.float32(0.0)
+            if good:
+                inv_n = np.float32(-1.0) / np.sqrt(nn2)
+            N3[0, i, j] = a * inv_n
+            N3[1, i, j] = b * inv_n
+            N3[2, i, j] = c * inv_n
+            nvalid[i, j] = good

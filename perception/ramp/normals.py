@@ -24,6 +24,7 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
+from perception.ramp import kernels
 from perception.ramp.params import RampParams
 from perception.ramp.preprocess import Prepared
 
@@ -108,24 +109,11 @@ def _normals_inverse_depth(z, valid, rr, xs, ys, s, intr, params: RampParams):
     V = valid.astype(np.float32)
     inv = np.divide(np.float32(1.0), z, out=np.zeros_like(z), where=valid)
     C = _box(V, k)
-    Wm = _box(inv, k) / np.maximum(C, np.float32(1.0))
-    # a cell has a normal when its window and the 4 stencil ends' windows are half full
-    # (an erosion with the stencil's cross), and no stencil end jumps in range
-    ok = cv2.erode(((C >= np.float32(0.5 * k * k)) & valid).view(np.uint8), _stencil_kernel(g),
-                   borderType=cv2.BORDER_CONSTANT, borderValue=0)
-    ic = (slice(g, h - g), slice(g, w - g))
-    # a = d(1/z)/d(x~) = fx d(1/z)/du ; central difference over 2 g cells = 2 g s pixels
-    a = (Wm[g:h - g, 2 * g:] - Wm[g:h - g, : w - 2 * g]) * np.float32(intr.fx / (2 * g * s))
-    b = (Wm[2 * g:, g:w - g] - Wm[: h - 2 * g, g:w - g]) * np.float32(intr.fy / (2 * g * s))
-    c = Wm[ic] - a * xs[None, g:w - g] - b * ys[g:h - g, None]
-    nn2 = a * a + b * b + c * c
-    good = ok[ic].view(bool) & (nn2 > 0) & _depth_change_ok(rr, g, params.max_depth_change)
-    # The plane a X + b Y + c Z = 1 has normal (a, b, c) pointing away from the sensor: negate.
-    inv_n = np.divide(np.float32(-1.0), np.sqrt(nn2), out=np.zeros_like(nn2), where=good)
-    N3[0][ic] = a * inv_n
-    N3[1][ic] = b * inv_n
-    N3[2][ic] = c * inv_n
-    nvalid[ic] = good
+    # the rest in one pass (kernels.inverse_depth_normals): the mean inverse depth, its central
+    # differences, the stencil's window and max-depth-change tests, the unit normals
+    kernels.inverse_depth_normals(C, _box(inv, k), valid, rr, xs, ys, np.float32(0.5 * k * k),
+                                  np.float32(intr.fx / (2 * g * s)), np.float32(intr.fy / (2 * g * s)), g,
+                                  np.float32(params.max_depth_change * g), N3, nvalid)
     return N3, nvalid
 
 
