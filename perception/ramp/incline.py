@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from perception.ramp import kernels
 from perception.ramp.params import RampParams
 from perception.ramp.preprocess import Prepared
 
@@ -165,17 +166,9 @@ def _ransac(ctx: Context, idx: np.ndarray):
     thr = ctx.thr[sub].astype(np.float64)
     k = X.shape[1]
     cos_off = math.cos(p.plane_offset_rad)
-    tri = (ctx.table * k).astype(np.int64)
-    A, B, C = X[:, tri[0]], X[:, tri[1]], X[:, tri[2]]
-    e1, e2 = B - A, C - A
-    H = np.stack([e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]])
-    hn = np.sqrt((H * H).sum(axis=0))
-    good = hn > 1e-12
-    if not good.any():
+    H, off = kernels.ransac_hypotheses(X, ctx.table, ctx.up)  # the 24 planes in one pass
+    if H.shape[1] == 0:
         return None
-    H = H[:, good] / hn[good]
-    H *= np.where(ctx.up @ H < 0, -1.0, 1.0)
-    off = (H * A[:, good]).sum(axis=0)
     score = ((np.abs(H.T @ X - off[:, None]) < thr) & (np.abs(H.T @ N) >= cos_off)).sum(axis=1)
     b = int(np.argmax(score))
     n, d = H[:, b], float(off[b])

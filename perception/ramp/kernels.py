@@ -259,3 +259,43 @@ def inverse_depth_normals(Cs, Bs, valid, rr, xs, ys, k2half, fa, fb, g, lim_rel,
             N3[1, i, j] = b * inv_n
             N3[2, i, j] = c * inv_n
             nvalid[i, j] = good
+
+
+@numba.njit(cache=True, nogil=True)
+def ransac_hypotheses(X, table, up):
+    """RANSAC's plane hypotheses (``incline._ransac``): for each column of ``table`` (3 uniform
+    fractions) the points ``floor(fraction * k)`` of ``X`` (3, k), the unit normal of their
+    triangle (cross product of the two edges; degenerate triangles, |normal| <= 1e-12, dropped)
+    turned to face ``up``, and its offset ``n . A``. Float64, numpy's order of operations (the
+    3-term sums as ``(x0 + x1) + x2``, as numpy's reduction over the first axis). The facing
+    test ``up . n < 0`` is a plain sum of products where numpy's matmul may fuse them: the two can
+    differ only for a plane within rounding of vertical, whose sign does not matter (the inlier
+    tests use ``|n . x - d|`` and ``|n . N|``; such a plane is no incline). Returns
+    (H (3, n), off (n,))."""
+    k = X.shape[1]
+    it = table.shape[1]
+    H = np.empty((3, it))
+    off = np.empty(it)
+    n = 0
+    for t in range(it):
+        ia = np.int64(table[0, t] * k)
+        ib = np.int64(table[1, t] * k)
+        ic = np.int64(table[2, t] * k)
+        a0, a1, a2 = X[0, ia], X[1, ia], X[2, ia]
+        e10, e11, e12 = X[0, ib] - a0, X[1, ib] - a1, X[2, ib] - a2
+        e20, e21, e22 = X[0, ic] - a0, X[1, ic] - a1, X[2, ic] - a2
+        h0 = e11 * e22 - e12 * e21
+        h1 = e12 * e20 - e10 * e22
+        h2 = e10 * e21 - e11 * e20
+        hn = np.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+        if not hn > 1e-12:
+            continue
+        h0 /= hn
+        h1 /= hn
+        h2 /= hn
+        if up[0] * h0 + up[1] * h1 + up[2] * h2 < 0:
+            h0, h1, h2 = -h0, -h1, -h2
+        H[0, n], H[1, n], H[2, n] = h0, h1, h2
+        off[n] = h0 * a0 + h1 * a1 + h2 * a2
+        n += 1
+    return H[:, :n].copy(), off[:n].copy()
