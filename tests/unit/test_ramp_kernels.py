@@ -1,0 +1,254 @@
+"""The numba kernels of the incline detector (perception/ramp/kernels.py) give the same bytes as
+the numpy / OpenCV steps they replaced (written out here as the reference), on random grids with
+missing cells, NaN pixels and values at the thresholds."""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from perception.ramp import kernels
+from perception.ramp.preprocess import _outliers_ok
+
+
+def _same(a, b):
+    a, b = np.asarray(a), np.asarray(b)
+    assert a.dtype == b.dtype and a.shape == b.shape
+    assert a.tobytes() == b.tobytes()
+
+
+def _depth(rng, H=96, W=128, holes=0.2):
+    d = rng.uniform(0.4, 6.0, (H, W)).astype(np.float32)
+    d[rng.random((H, W)) < holes] = np.nan
+    d[rng.random((H, W)) < 0.05] = 0.0
+    return d
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_present_mean_holes(seed):
+    rng = np.random.default_rng(seed)
+    d = _depth(rng)
+    d[:, :40][rng.random((d.shape[0], 40)) < 0.6] = np.nan  # blocks with fewer than half present
+    src = d[::2]  # a strided view, as the detector passes it
+    rb, s = 4, 8
+    h, w = src.shape[0] // rb, src.shape[1] // s
+    db = cv2.resize(src, (w, h), interpolation=cv2.INTER_AREA)
+    with np.errstate(invalid="ignore"):
+        ci, cj = np.nonzero(~(db > np.float32(0.0)))
+    ref = db.copy()
+    vals = src[: h * rb, : w * s].reshape(h, rb, w, s)[ci, :, cj, :].reshape(len(ci), rb * s)
+    with np.errstate(invalid="ignore"):
+        ok = vals > np.float32(0.0)
+    cnt = ok.sum(axis=1)
+    total = np.where(ok, vals, np.float32(0.0)).sum(axis=1, dtype=np.float64)
+    good = cnt >= 0.5 * rb * s - 1e-9
+    ref[ci, cj] = np.where(good, total / np.maximum(cnt, 1), np.nan).astype(np.float32)
+    got = db.copy()
+    kernels.present_mean_holes(src, got, ci, cj, rb, s, 0.5 * rb * s - 1e-9)
+    assert len(ci) > 10 and good.any() and (~good).any()
+    _same(got, ref)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_grid_cells(seed):
+    rng = np.random.default_rng(seed)
+    h, w = 60, 80
+    db = rng.uniform(0.02, 6.0, (h, w)).astype(np.float32)
+    db[rng.random((h, w)) < 0.1] = np.nan
+    db[10:20, 10:20] = 2.0  # equal ranges: exactly at the tolerance of their neighbours
+    db[30, 40] = 2.0 * 1.05
+    ray = rng.uniform(1.0, 1.3, (h, w)).astype(np.float32)
+    xs = np.linspace(-0.5, 0.5, w, dtype=np.float32)
+    ys = np.linspace(-0.4, 0.4, h, dtype=np.float32)
+    for support in (0, 2):
+        rr = db * ray
+        with np.errstate(invalid="ignore"):
+            valid = (rr > np.float32(0.05)) & (rr <= np.float32(5.0))
+        n0 = int(valid.sum())
+        if support:
+            valid &= _outliers_ok(rr, valid, 0.05, support)
+        rr = np.where(valid, rr, np.float32(0.0))
+        z = np.where(valid, db, np.float32(0.0))
+        P3 = np.empty((3, h, w), np.float32)
+        np.multiply(z, xs[None, :], out=P3[0])
+        np.multiply(z, ys[:, None], out=P3[1])
+        P3[2] = z
+        k0, k1, v, r, P = kernels.grid_cells(db, ray, xs, ys, np.float32(5.0), np.float32(0.05), support)
+        assert (k0, k1) == (n0, int(valid.sum()))
+        _same(v, valid)
+        _same(r, rr)
+        _same(P, P3)
+
+
+def _normals_reference(z, valid, rr, xs, ys, s, fx, fy, k, g, mdc):
+    """perception/ramp/normals.py's inverse-depth normals before the kernel (numpy + OpenCV)."""
+    box = lambda a: cv2.boxFilter(a, -1, (k, k), normalize=False, borderType=cv2.BORDER_CONSTANT)  # noqa: E731
+    h, w = valid.shape
+    N3 = np.zeros((3, h, w), np.float32)
+    nvalid = np.zeros((h, w), bool)
+    kern = np.zeros((2 * g + 1, 2 * g + 1), np.uint8)
+    kern[g, g] = kern[0, g] = kern[-1, g] = kern[g, 0] = kern[g, -1] = 1
+    V = valid.astype(np.float32)
+    inv = np.divide(np.float32(1.0), z, out=np.zeros_like(z), where=valid)
+    C = box(V)
+    Wm = box(inv) / np.maximum(C, np.float32(1.0))
+    ok = cv2.erode(((C >= np.float32(0.5 * k * k)) & valid).view(np.uint8), kern,
+                   borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    ic = (slice(g, h - g), slice(g, w - g))
+    a = (Wm[g:h - g, 2 * g:] - Wm[g:h - g, : w - 2 * g]) * np.float32(fx / (2 * g * s))
+    b = (Wm[2 * g:, g:w - g] - Wm[: h - 2 * g, g:w - g]) * np.float32(fy / (2 * g * s))
+    c = Wm[ic] - a * xs[None, g:w - g] - b * ys[g:h - g, None]
+    nn2 = a * a + b * b + c * c
+    hi = cv2.dilate(rr, kern, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    lo = cv2.erode(rr, kern, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    lim = rr * np.float32(mdc * g)
+    dok = (((hi - rr) <= lim) & ((rr - lo) <= lim))[g:h - g, g:w - g]
+    good = ok[ic].view(bool) & (nn2 > 0) & dok
+    inv_n = np.divide(np.float32(-1.0), np.sqrt(nn2), out=np.zeros_like(nn2), where=good)
+    N3[0][ic] = a * inv_n
+    N3[1][ic] = b * inv_n
+    N3[2][ic] = c * inv_n
+    nvalid[ic] = good
+    return C, box(inv), N3, nvalid
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_inverse_depth_normals(seed):
+    rng = np.random.default_rng(seed)
+    h, w, s, k, g = 60, 80, 8, 3, 2
+    xs = np.linspace(-0.5, 0.5, w, dtype=np.float32)
+    ys = np.linspace(-0.4, 0.4, h, dtype=np.float32)
+    # a plane with noise, holes and a step (the depth-change test must drop cells there)
+    z = (1.0 / (0.1 * xs[None, :] + 0.6 * ys[:, None] + 0.5)).astype(np.float32)
+    z *= rng.normal(1.0, 0.002, (h, w)).astype(np.float32)
+    z[:, 50:] += np.float32(0.4)
+    valid = rng.random((h, w)) > 0.1
+    z = np.where(valid, z, np.float32(0.0))
+    rr = np.where(valid, z * np.float32(1.1), np.float32(0.0)).astype(np.float32)
+    C, B, N_ref, v_ref = _normals_reference(z, valid, rr, xs, ys, s, 600.0, 600.0, k, g, 0.12)
+    N3 = np.zeros((3, h, w), np.float32)
+    nv = np.zeros((h, w), bool)
+    kernels.inverse_depth_normals(C, B, valid, rr, xs, ys, np.float32(0.5 * k * k), np.float32(600.0 / (2 * g * s)),
+                                  np.float32(600.0 / (2 * g * s)), g, np.float32(0.12 * g), N3, nv)
+    assert v_ref.sum() > 1000 and (~v_ref[g:-g, g:-g]).sum() > 100
+    _same(nv, v_ref)
+    _same(N3, N_ref)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_plan_bands_assign_mask_count_beyond(seed):
+    rng = np.random.default_rng(seed)
+    M = 4800
+    G = rng.uniform(-2, 2, (4, M)).astype(np.float32)
+    G[:, :50] = np.float32(0.5)  # values exactly at the thresholds
+    thr = rng.uniform(0.005, 0.05, M).astype(np.float32)
+    valid, level, cand, taken = (rng.random(M) < p for p in (0.9, 0.3, 0.8, 0.1))
+    f32 = np.float32
+    dpl, q0, q1, s0, s1, S, tol = 0.3, -0.5, 0.8, 0.5, 1.2, 0.8, 0.5
+    hl_end, hu_end = 0.1, 0.5
+    d, inq, lo, hi = kernels.plan_bands(G, f32(dpl), f32(q0), f32(q1), f32(s0 - S), f32(s0), f32(s1), f32(s1 + S),
+                                        cand, f32(hl_end), f32(hu_end), f32(tol))
+    s_all, q_all, h_all = G[0], G[1], G[2]
+    d_ref = G[3] - f32(dpl)
+    inq_ref = (q_all >= f32(q0)) & (q_all <= f32(q1))
+    lo_ref = np.nonzero(inq_ref & (s_all < f32(s0)) & (s_all >= f32(s0 - S)) & cand
+                        & (np.abs(h_all - f32(hl_end)) < f32(tol)))[0]
+    hi_ref = np.nonzero(inq_ref & (s_all > f32(s1)) & (s_all <= f32(s1 + S)) & cand
+                        & (np.abs(h_all - f32(hu_end)) < f32(tol)))[0]
+    _same(d, d_ref)
+    _same(inq, inq_ref)
+    _same(lo, lo_ref)
+    _same(hi, hi_ref)
+    assert len(lo) > 10 and len(hi) > 10
+    absd = np.abs(d_ref)
+    for h_low, h_up, tk in ((None, None, None), (0.1, None, taken), (None, 0.5, None), (0.1, 0.5, taken)):
+        A = valid & (absd < thr)
+        if h_low is None:
+            A &= ~(level & (s_all < f32(s0)))
+        if h_up is None:
+            A &= ~(level & (s_all > f32(s1)))
+        if tk is not None:
+            A &= ~tk
+        if h_low is not None:
+            A &= absd < np.abs(h_all - f32(h_low))
+        if h_up is not None:
+            A &= absd < np.abs(h_all - f32(h_up))
+        out = np.empty(M, np.uint8)
+        kernels.assign_mask(G, d, thr, valid, level, tk if tk is not None else valid, tk is not None,
+                            h_low is not None, f32(s0), f32(h_low or 0.0), h_up is not None, f32(s1),
+                            f32(h_up or 0.0), out)
+        _same(out.view(bool), A)
+    inR = rng.random(M) < 0.3
+    for lo_, hi_ in ((-1.0, 0.45), (0.5, 1.3)):
+        ref = np.count_nonzero(inq & valid & ~inR & (s_all >= f32(lo_)) & (s_all <= f32(hi_)))
+        assert kernels.count_beyond(s_all, inq, valid, inR, f32(lo_), f32(hi_)) == ref
+
+
+def test_side_refine_matches_pixel_dots():
+    """The fused side refinement against Prepared.pixel_dots and the numpy reduction it replaced."""
+    from core.frame import CameraIntrinsics
+    from perception.ramp.preprocess import Prepared
+
+    rng = np.random.default_rng(3)
+    s, h, w = 8, 12, 16
+    H, W = h * s, w * s
+    d = rng.uniform(0.8, 3.0, (H, W)).astype(np.float32)
+    d[rng.random((H, W)) < 0.15] = np.nan
+    intr = CameraIntrinsics(width=W, height=H, fx=110.0, fy=112.0, cx=63.5, cy=47.5)
+    prep = Prepared(reason=None, up=np.array([0.0, -1.0, 0.0]), shape=(h, w), src=("depth", d, intr, s))
+    cells = np.array([0, 5, w - 1, w + 3, 5 * w + 7, h * w - 1, (h - 1) * w + 2, 3 * w], np.int64)
+    l, n, up, g = (v / np.linalg.norm(v) for v in rng.normal(size=(4, 3)))
+    Wm = np.array([l, n, up, g])
+    n_c = len(cells)
+    sign = np.where(np.arange(n_c) < n_c // 2, -1.0, 1.0)
+    for dpl, thr, h_low, h_up in ((0.1, 0.8, None, None), (0.1, 0.8, -0.3, None), (0.0, 0.5, 0.2, -0.4)):
+        thr_c = np.full(n_c, thr)
+        qc = 0.05
+        dots = prep.pixel_dots(cells, Wm)
+        dq, dd, dh = dots[0], np.abs(dots[1] - dpl), dots[2]
+        on = dd < thr_c[:, None]
+        if h_low is not None:
+            on &= dd < np.abs(dh - h_low)
+        if h_up is not None:
+            on &= dd < np.abs(dh - h_up)
+        val = (dq - qc) * sign[:, None]
+        val = np.where(on & (val > 0), val, -np.inf)
+        j = np.argmax(val, axis=1)
+        rows = np.arange(n_c)
+        hit = np.isfinite(val[rows, j])
+        s_ref, q_ref = np.zeros(n_c), np.zeros(n_c)
+        s_ref[hit] = dots[3][rows, j][hit]
+        q_ref[hit] = dq[rows, j][hit]
+        s_got, q_got = np.zeros(n_c), np.zeros(n_c)
+        got_hit = kernels.side_refine(d, cells, w, s, max(1, s // 4), intr.cx, intr.cy, intr.fx, intr.fy, Wm, dpl,
+                                      thr_c, sign, qc, h_low is not None, h_low or 0.0, h_up is not None,
+                                      h_up or 0.0, s_got, q_got)
+        assert hit.any()
+        _same(got_hit, hit)
+        _same(s_got, s_ref)
+        _same(q_got, q_ref)
+
+
+@pytest.mark.parametrize("k", [3, 40, 512])
+def test_ransac_hypotheses(k):
+    rng = np.random.default_rng(k)
+    X = rng.normal(size=(3, k)) * np.array([[1.0], [0.2], [3.0]])
+    X[:, 1] = X[:, 0]  # a degenerate triangle where the table picks 0 and 1
+    table = rng.random((3, 24))
+    table[:, 0] = [0.0, 1.0 / k, 0.5]
+    up = np.array([0.0, -math.cos(0.3), math.sin(0.3)])
+    tri = (table * k).astype(np.int64)
+    A, B, C = X[:, tri[0]], X[:, tri[1]], X[:, tri[2]]
+    e1, e2 = B - A, C - A
+    Hr = np.stack([e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]])
+    hn = np.sqrt((Hr * Hr).sum(axis=0))
+    good = hn > 1e-12
+    Hr = Hr[:, good] / hn[good]
+    Hr *= np.where(up @ Hr < 0, -1.0, 1.0)
+    off = (Hr * A[:, good]).sum(axis=0)
+    H, o = kernels.ransac_hypotheses(X, table, up)
+    _same(H, Hr)
+    _same(o, off)
