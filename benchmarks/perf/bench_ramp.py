@@ -80,15 +80,19 @@ def hot_loop(frames, params, iters: int) -> dict:
 
     for f in frames:  # warm-up
         detect_ramps(f, params)
-    total, stages = [], {}
+    total, cpu, stages = [], [], {}
     for i in range(iters):
         f = frames[i % len(frames)]
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         r = detect_ramps(f, params)
         total.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
         for k, v in r.timings_s.items():
             stages.setdefault(k, []).append(v)
     out = _stats(total)
+    # process CPU time beside the wall time: on a shared machine the wall time carries the
+    # neighbours' load, the CPU time much less of it
+    out.update(cpu_median_s=float(np.median(cpu)), cpu_p90_s=float(np.quantile(cpu, 0.9)))
     out["stages_median_s"] = {k: float(np.median(v)) for k, v in stages.items()}
     return out
 
@@ -392,7 +396,8 @@ def main(argv: list[str]) -> int:
     for k, v in hot["stages_median_s"].items():
         print(f"   {k:<10s} {_fmt_ms(v)}")
     print(f"   median {_fmt_ms(hot['median_s'])}  p90 {_fmt_ms(hot['p90_s'])}  min {_fmt_ms(hot['min_s'])}  "
-          f"=> {hot['hz']:.0f} Hz (target >= {TARGET_HOT_HZ:.0f} Hz: {'met' if hot['hz'] >= TARGET_HOT_HZ else 'NOT met'})")
+          f"=> {hot['hz']:.0f} Hz (target >= {TARGET_HOT_HZ:.0f} Hz: {'met' if hot['hz'] >= TARGET_HOT_HZ else 'NOT met'}); "
+          f"CPU median {_fmt_ms(hot['cpu_median_s'])} p90 {_fmt_ms(hot['cpu_p90_s'])}")
     if not a.no_render:
         try:
             il = interleaved(params, a.render_iters, a.seed)
@@ -407,6 +412,8 @@ def main(argv: list[str]) -> int:
             print(f"   render median {_fmt_ms(il['render_median_s'])}; detector median {_fmt_ms(il['median_s'])} "
                   f"p90 {_fmt_ms(il['p90_s'])} => {il['hz']:.0f} Hz; ramp found in {il['frames_with_detection']}/{il['n']} "
                   f"(target >= {TARGET_INTERLEAVED_HZ:.0f} Hz and p90 < 4 ms: {'met' if ok else 'NOT met'})")
+            print(f"   detector CPU median {_fmt_ms(il['cpu_median_s'])} p90 {_fmt_ms(il['cpu_p90_s'])}; the same frame "
+                  f"again at once: CPU {_fmt_ms(il['repeat_cpu_median_s'])} (cpu_excess {il['cpu_excess']:.2f})")
     base = open3d_baseline(frames, a.baseline_iters)
     res["open3d_baseline"] = base
     ratio = base["median_s"] / hot["median_s"]

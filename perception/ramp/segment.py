@@ -75,9 +75,11 @@ def level_reference(prep: Prepared, params: RampParams) -> Prepared:
     wt = 1.0 / thr**2
     nf, d = height_fit(X, g, l, u0, wt / wt.mean())
     keep = np.abs(nf @ X - d) < 2.5 * thr
-    if np.count_nonzero(keep) < need:
+    n_keep = np.count_nonzero(keep)
+    if n_keep < need:
         return prep
-    nf, d = height_fit(X[:, keep], g, l, u0, wt[keep] / wt[keep].mean())
+    if n_keep < len(keep):  # (keeping every point, the refit is the same fit: skipped)
+        nf, d = height_fit(X[:, keep], g, l, u0, wt[keep] / wt[keep].mean())
     if not LEVEL_MIN_CORRECTION_RAD <= math.acos(min(1.0, float(nf @ u0))) <= params.level_max_correction_rad:
         return prep
     N3 = prep.N3
