@@ -299,3 +299,68 @@ def ransac_hypotheses(X, table, up):
         off[n] = h0 * a0 + h1 * a1 + h2 * a2
         n += 1
     return H[:, :n].copy(), off[:n].copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def ramp_cells(lab, seed, nl, min_count, w):
+    """The ramp's cells of ``rectangle.build_detection``: the components (labels ``lab``, 1..nl)
+    holding at least ``min_count`` of the ``seed`` cells, their cells in ascending order, and
+    the spans of their grid rows and columns (a grid ``w`` wide). Returns (number of components
+    kept, cells, row span, column span)."""
+    cnt = np.zeros(nl + 1, np.int64)
+    for i in seed:
+        cnt[lab[i]] += 1
+    cnt[0] = 0
+    keep = np.zeros(nl + 1, np.bool_)
+    nk = 0
+    for k in range(nl + 1):
+        if cnt[k] >= min_count:
+            keep[k] = True
+            nk += 1
+    n = 0
+    for i in range(lab.shape[0]):
+        if keep[lab[i]]:
+            n += 1
+    R = np.empty(n, np.int64)
+    n = 0
+    r0, r1, c0, c1 = 1 << 40, -1, 1 << 40, -1
+    for i in range(lab.shape[0]):
+        if keep[lab[i]]:
+            R[n] = i
+            n += 1
+            r = i // w
+            c = i - r * w
+            r0, r1, c0, c1 = min(r0, r), max(r1, r), min(c0, c), max(c1, c)
+    return nk, R, r1 - r0, c1 - c0
+
+
+@numba.njit(cache=True, nogil=True)
+def ramp_points(R, G, thr, has_lo, h_lo, has_hi, h_hi, min_rel):
+    """The ramp's plan coordinates ``s, q, h`` (rows of ``G`` at ``R``), thresholds, and the
+    cells away from the landings (more than two thresholds above the low landing's level and
+    below the high one's; all cells when fewer than ``min_rel`` are). Float32 as the numpy code."""
+    n = R.shape[0]
+    sR = np.empty(n, np.float32)
+    qR = np.empty(n, np.float32)
+    hR = np.empty(n, np.float32)
+    thrR = np.empty(n, np.float32)
+    rel = np.empty(n, np.bool_)
+    nrel = 0
+    for k in range(n):
+        i = R[k]
+        sR[k] = G[0, i]
+        qR[k] = G[1, i]
+        h = G[2, i]
+        hR[k] = h
+        t2 = np.float32(2.0) * thr[i]
+        thrR[k] = thr[i]
+        ok = True
+        if has_lo:
+            ok = h - h_lo > t2
+        if ok and has_hi:
+            ok = h_hi - h > t2
+        rel[k] = ok
+        nrel += ok
+    if nrel < min_rel:
+        rel[:] = True
+    return sR, qR, hR, thrR, rel

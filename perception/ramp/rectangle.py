@@ -194,30 +194,20 @@ def build_detection(ctx: Context, pl: InclinePlane, taken: np.ndarray | None):
                         taken is not None, h_low is not None, f32(s0), f32(h_low if h_low is not None else 0.0),
                         h_up is not None, f32(s1), f32(h_up if h_up is not None else 0.0), A)
     lab, nl = prep.components(A.view(bool))
-    cnt = np.bincount(lab[seed], minlength=nl + 1)
-    cnt[0] = 0
-    keep = np.nonzero(cnt >= max(3, 0.05 * len(seed)))[0]
-    if len(keep) == 0:
+    # the components holding >= 5 % of the seeds (at least 3): their cells and grid spans
+    nkeep, R, row_span, col_span = kernels.ramp_cells(lab, seed, nl, max(3, 0.05 * len(seed)),
+                                                      prep.shape[1] if prep.shape is not None else 1)
+    if nkeep == 0:
         return None, seed, seed[:0], "too_small"
-    R = np.nonzero(lab == keep[0])[0] if len(keep) == 1 else np.nonzero(np.isin(lab, keep))[0]
     if len(R) < max(p.min_inliers, p.min_ramp_points, 3):
         return None, seed, seed[:0], "too_small"
     if prep.shape is not None and p.min_ramp_points > p.min_inliers:
-        rr_, cc_ = np.divmod(R, prep.shape[1])
-        if rr_.max() - rr_.min() < 3 or cc_.max() - cc_.min() < 3:
+        if row_span < 3 or col_span < 3:
             return None, seed, seed[:0], "too_small"
     # The ramp's points; "rel" = away from the landings (where the ramp is told apart reliably).
     XR = np.take(P3, R, axis=1)
-    GR = np.take(G, R, axis=1)
-    sR, qR, hR = GR[0], GR[1], GR[2]
-    rel = np.ones(len(R), bool)
-    thrR = thr[R]
-    if h_low is not None:
-        rel &= hR - np.float32(h_low) > 2 * thrR
-    if h_up is not None:
-        rel &= np.float32(h_up) - hR > 2 * thrR
-    if np.count_nonzero(rel) < max(20, 0.3 * len(R)):
-        rel[:] = True
+    sR, qR, hR, thrR, rel = kernels.ramp_points(R, G, thr, h_low is not None, f32(h_low or 0.0), h_up is not None,
+                                                f32(h_up or 0.0), max(20, 0.3 * len(R)))
     # Flush transitions (line 9): the ramp's points reach the level's crossing with the plane;
     # a landing a step above or below the ramp's end is not flush.
     trim = EXTENT_TRIM
