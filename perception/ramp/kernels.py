@@ -364,3 +364,32 @@ def ramp_points(R, G, thr, has_lo, h_lo, has_hi, h_hi, min_rel):
     if nrel < min_rel:
         rel[:] = True
     return sR, qR, hR, thrR, rel
+
+
+@numba.njit(cache=True, nogil=True)
+def landing_outer(sel, s_all, h_all, d_all, far_low):
+    """Order statistics of a landing band's candidates (``rectangle._landing``): the outer half
+    along the run (``s <=`` the candidates' upper median of ``s`` when ``far_low``, else ``>=``),
+    in ascending index order; whether its heights lie at one level (interquartile range <= 5 cm,
+    float32); the upper median height and the upper medians of ``|d|`` and of the heights'
+    deviation from it. Returns (outer, level, med, med |d|, med |h - med|)."""
+    sb = np.sort(s_all[sel])
+    cut = sb[len(sel) // 2]
+    n = 0
+    for k in range(len(sel)):
+        v = s_all[sel[k]]
+        if (v <= cut) if far_low else (v >= cut):
+            n += 1
+    outer = np.empty(n, np.int64)
+    n = 0
+    for k in range(len(sel)):
+        v = s_all[sel[k]]
+        if (v <= cut) if far_low else (v >= cut):
+            outer[n] = sel[k]
+            n += 1
+    hs = np.sort(h_all[outer])
+    med = hs[n // 2]
+    flat = not (hs[(3 * n) // 4] - hs[n // 4] > np.float32(0.05))
+    ad = np.sort(np.abs(d_all[outer]))
+    ah = np.sort(np.abs(hs - med))
+    return outer, flat, med, ad[n // 2], ah[n // 2]

@@ -108,13 +108,10 @@ def _landing(ctx: Context, sel: np.ndarray, s_all, h_all, d_all, side: float,
     k = len(sel)
     if k < 12:
         return None
-    sb = s_all[sel]
-    cut = np.partition(sb, k // 2)[k // 2]
-    outer = sel[sb >= cut] if side < 0 else sel[sb <= cut]
-    hs = np.sort(h_all[outer])
-    m = len(hs)
-    med = float(hs[m // 2])
-    if hs[(3 * m) // 4] - hs[m // 4] > 0.05:  # not one level surface
+    # the outer half, its level test (interquartile range), median height and residual medians
+    outer, flat, med, med_d, med_h = kernels.landing_outer(sel, s_all, h_all, d_all, side > 0)
+    med = float(med)
+    if not flat:  # not one level surface
         return None
     # its heights must not rise along the run like the ramp's (rows of a ramp seen head-on
     # are level lines: a few rows can look like one level)
@@ -125,7 +122,7 @@ def _landing(ctx: Context, sel: np.ndarray, s_all, h_all, d_all, side: float,
     rise = abs(float(so @ (ho - ho.mean())) / vs) if vs > 0 else math.inf
     if rise > 0.5 * tan_t:
         return None
-    if _med(np.abs(d_all[outer])) <= 2.0 * _med(np.abs(hs - np.float32(med))) + LANDING_MIN_OFFSET_M:
+    if float(med_d) <= 2.0 * float(med_h) + LANDING_MIN_OFFSET_M:
         # too close to the plane to tell by distance (a sliver of landing in view, or a
         # shallow ramp): accept when some of it has level normals, which a ramp has not, and
         # either most of its normals are level or its heights are flat along the run
