@@ -393,3 +393,50 @@ def landing_outer(sel, s_all, h_all, d_all, far_low):
     ad = np.sort(np.abs(d_all[outer]))
     ah = np.sort(np.abs(hs - med))
     return outer, flat, med, ad[n // 2], ah[n // 2]
+
+
+@numba.njit(cache=True, nogil=True)
+def side_bins(s, q, nb, scale, qspan, qlo):
+    """Per-bin side extremes of ``rectangle._side_extremes``: bins ``min(int((s - s.min()) scale),
+    nb - 1)`` along the slope; for each bin of >= 3 points (ascending) the point of smallest and of
+    largest key ``bin qspan + (q - qlo)`` (float64 of the float32 difference, as the numpy code
+    sorted them). Returns (first, last, unique): ``unique`` is False when a bin's smallest or
+    largest key is shared by two points, where np.argsort's order (not stable) decides and the
+    caller must use it."""
+    m = s.shape[0]
+    lo = s[0]
+    for i in range(m):
+        lo = min(lo, s[i])
+    cnt = np.zeros(nb, np.int64)
+    kmin = np.full(nb, np.inf)
+    kmax = np.full(nb, -np.inf)
+    imin = np.zeros(nb, np.int64)
+    imax = np.zeros(nb, np.int64)
+    unique = True
+    for i in range(m):
+        b = min(np.int64((s[i] - lo) * scale), nb - 1)
+        key = np.float64(b) * qspan + np.float64(q[i] - qlo)
+        cnt[b] += 1
+        if key < kmin[b]:
+            kmin[b] = key
+            imin[b] = i
+        elif key == kmin[b]:
+            unique = False
+        if key > kmax[b]:
+            kmax[b] = key
+            imax[b] = i
+        elif key == kmax[b]:
+            unique = False
+    n = 0
+    for b in range(nb):
+        if cnt[b] >= 3:
+            n += 1
+    first = np.empty(n, np.int64)
+    last = np.empty(n, np.int64)
+    n = 0
+    for b in range(nb):
+        if cnt[b] >= 3:
+            first[n] = imin[b]
+            last[n] = imax[b]
+            n += 1
+    return first, last, unique

@@ -332,16 +332,20 @@ def _side_extremes(ctx: Context, s, q, idx, g, l, n, dpl, h_low, h_up):
     lo, hi = float(s.min()), float(s.max())
     nb = int(min(MAX_BINS, max(3, (hi - lo) / BIN_M)))
     span = max(hi - lo, 1e-9)
-    bi = np.minimum(((s - lo) * np.float32(nb / span)).astype(np.int64), nb - 1)
     qlo = float(q.min())
     qspan = float(q.max()) - qlo + 1.0
-    order = np.argsort(bi * qspan + (q - np.float32(qlo)))
-    starts = np.searchsorted(bi[order], np.arange(nb + 1))
-    okb = (starts[1:] - starts[:-1]) >= 3
-    if okb.sum() < 1:
+    # each bin's extremes in one pass; where a bin's extreme key is shared, argsort's order
+    # decides, as before
+    first, last, unique = kernels.side_bins(s, q, nb, np.float32(nb / span), qspan, np.float32(qlo))
+    if not unique:
+        bi = np.minimum(((s - lo) * np.float32(nb / span)).astype(np.int64), nb - 1)
+        order = np.argsort(bi * qspan + (q - np.float32(qlo)))
+        starts = np.searchsorted(bi[order], np.arange(nb + 1))
+        okb = (starts[1:] - starts[:-1]) >= 3
+        first = order[starts[:-1][okb]]
+        last = order[starts[1:][okb] - 1]
+    if len(first) < 1:
         return None
-    first = order[starts[:-1][okb]]
-    last = order[starts[1:][okb] - 1]
     cells = np.concatenate([idx[first], idx[last]])
     nk = len(first)
     s_ext = np.concatenate([s[first], s[last]]).astype(np.float64)
