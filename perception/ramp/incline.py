@@ -100,11 +100,12 @@ class Context:
         self.prep, self.params = prep, params
         self.up = prep.up
         self.up32 = prep.up.astype(np.float32)
-        r = prep.rng
-        self.thr = np.float32(params.dist_thr_m) + np.float32(params.dist_thr_r2) * r * r
-        self.level = prep.nvalid & (prep.cos_up >= np.float32(math.cos(params.incline_min_rad)))
-        self.not_wall = ~(prep.nvalid & (prep.cos_up < np.float32(math.cos(params.incline_max_rad))))
-        self.cand = prep.valid & self.not_wall  # landing candidates: valid, no wall-like normal
+        # thr = a + b r^2 (range-dependent distance threshold); level normals; no wall-like normal;
+        # landing candidates: valid, no wall-like normal (one pass: kernels.context_masks)
+        self.thr, self.level, self.not_wall, self.cand = kernels.context_masks(
+            prep.rng, prep.nvalid, prep.cos_up, prep.valid, np.float32(params.dist_thr_m),
+            np.float32(params.dist_thr_r2), np.float32(math.cos(params.incline_min_rad)),
+            np.float32(math.cos(params.incline_max_rad)))
         self.border = _border(prep.shape) if prep.shape is not None else None
         self.table = _ransac_table(int(params.ransac_seed), int(params.ransac_iters))
 

@@ -440,3 +440,68 @@ def side_bins(s, q, nb, scale, qspan, qlo):
             last[n] = imax[b]
             n += 1
     return first, last, unique
+
+
+@numba.njit(cache=True, nogil=True)
+def context_masks(rng, nvalid, cos_up, valid, a, b, cos_lo, cos_hi):
+    """``incline.Context``'s per-cell arrays: the distance threshold ``a + b r^2`` (as numpy
+    evaluates ``a + b * r * r`` in float32), level normals (``cos_up >= cos_lo``), wall-free cells
+    (no normal tilted beyond ``cos_hi``) and the landing candidates (valid and wall-free)."""
+    M = rng.shape[0]
+    thr = np.empty(M, np.float32)
+    level = np.empty(M, np.bool_)
+    not_wall = np.empty(M, np.bool_)
+    cand = np.empty(M, np.bool_)
+    for i in range(M):
+        r = rng[i]
+        thr[i] = a + b * r * r
+        nv = nvalid[i]
+        c = cos_up[i]
+        level[i] = nv and c >= cos_lo
+        nw = not (nv and c < cos_hi)
+        not_wall[i] = nw
+        cand[i] = valid[i] and nw
+    return thr, level, not_wall, cand
+
+
+@numba.njit(cache=True, nogil=True)
+def largest_component(lab, mask, n):
+    """The cells (ascending) and size of the largest of the components 1..n of ``lab`` counted
+    over ``mask`` (the first of equal sizes, as np.argmax of the counts)."""
+    cnt = np.zeros(n + 1, np.int64)
+    for i in range(lab.shape[0]):
+        if mask[i]:
+            cnt[lab[i]] += 1
+    cnt[0] = 0
+    k = 0
+    for j in range(n + 1):
+        if cnt[j] > cnt[k]:
+            k = j
+    sel = np.empty(cnt[k], np.int64)
+    m = 0
+    if cnt[k] > 0:
+        for i in range(lab.shape[0]):
+            if lab[i] == k:
+                sel[m] = i
+                m += 1
+    return cnt[k], sel[:m]
+
+
+@numba.njit(cache=True, nogil=True)
+def spacing(s_all, valid, cells, h, w):
+    """``rectangle._spacing`` on a grid: for each cell the largest |s| offset to a valid one of its
+    4 grid neighbours (indices clipped to the grid, as the numpy code), 0 when none."""
+    out = np.zeros(cells.shape[0])
+    M = h * w
+    for k in range(cells.shape[0]):
+        i = cells[k]
+        best = np.float32(0.0)
+        first = True
+        for o in (-w, w, -1, 1):
+            j = min(max(i + o, 0), M - 1)
+            v = abs(s_all[j] - s_all[i]) if valid[j] else np.float32(0.0)
+            if first or v > best:
+                best = v
+                first = False
+        out[k] = best
+    return out

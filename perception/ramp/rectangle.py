@@ -83,10 +83,7 @@ def _spacing(prep: Prepared, idx: list[int], s_all: np.ndarray) -> list[float]:
     if prep.shape is None:
         return [float(prep.link) if prep.link else 0.05] * len(idx)
     h, w = prep.shape
-    i = np.asarray(idx, np.int64)[:, None]
-    nb = np.minimum(np.maximum(i + np.array([[-w, w, -1, 1]]), 0), h * w - 1)
-    off = np.abs(s_all[nb] - s_all[i])
-    return np.where(prep.valid[nb], off, 0.0).max(axis=1).tolist()
+    return kernels.spacing(s_all, prep.valid, np.asarray(idx, np.int64), h, w).tolist()
 
 
 def _landing(ctx: Context, sel: np.ndarray, s_all, h_all, d_all, side: float,

@@ -19,6 +19,7 @@ from scipy.sparse.csgraph import connected_components
 
 from dataclasses import replace
 
+from perception.ramp import kernels
 from perception.ramp.incline import height_fit
 from perception.ramp.params import RampParams
 from perception.ramp.preprocess import Prepared
@@ -59,12 +60,9 @@ def level_reference(prep: Prepared, params: RampParams) -> Prepared:
     if np.count_nonzero(cand) < need:
         return prep
     lab, n = prep.components(cand)
-    cnt = np.bincount(lab[cand], minlength=n + 1)
-    cnt[0] = 0
-    k = int(np.argmax(cnt))
-    if cnt[k] < need:
+    size, sel = kernels.largest_component(lab, cand, n)
+    if size < need:
         return prep
-    sel = np.nonzero(lab == k)[0]
     u0 = prep.up.astype(np.float64)
     g = _cross(u0, [1.0, 0.0, 0.0] if abs(u0[0]) < 0.9 else [0.0, 1.0, 0.0])
     g /= math.sqrt(float(g @ g))  # = np.linalg.norm (x.dot(x), then sqrt)
