@@ -138,12 +138,10 @@ def extract_inclines(ctx: Context, idx: np.ndarray) -> list[InclinePlane]:
         lab, nl = prep.components(mask)
         if nl == 0:
             break
-        cnt = np.bincount(lab[rest], minlength=nl + 1)
-        cnt[0] = 0
-        k = int(np.argmax(cnt))
-        if cnt[k] < p.min_cluster_points:
+        # the largest component (rest is ascending, so its cells are rest[lab[rest] == k])
+        size, rem = kernels.largest_component(lab, mask, nl)
+        if size < p.min_cluster_points:
             break
-        rem = rest[lab[rest] == k]
     return out
 
 
@@ -162,9 +160,7 @@ def _ransac(ctx: Context, idx: np.ndarray):
         return None
     step = max(1, n_all // 512)
     sub = idx[::step]
-    X = np.take(prep.P3, sub, axis=1).astype(np.float64)  # (3, k)
-    N = np.take(prep.N3, sub, axis=1).astype(np.float64)
-    thr = ctx.thr[sub].astype(np.float64)
+    X, N, thr = kernels.gather_f64(prep.P3, prep.N3, ctx.thr, sub)  # (3, k), (3, k), (k,) float64
     k = X.shape[1]
     cos_off = math.cos(p.plane_offset_rad)
     H, off = kernels.ransac_hypotheses(X, ctx.table, ctx.up)  # the 24 planes in one pass

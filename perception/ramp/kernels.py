@@ -505,3 +505,19 @@ def spacing(s_all, valid, cells, h, w):
                 first = False
         out[k] = best
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def gather_f64(P3, N3, thr, idx):
+    """Points, normals (3, k) and thresholds (k,) at ``idx``, as float64 (RANSAC's working copy)."""
+    k = idx.shape[0]
+    X = np.empty((3, k))
+    N = np.empty((3, k))
+    t = np.empty(k)
+    for j in range(k):
+        i = idx[j]
+        for c in range(3):
+            X[c, j] = P3[c, i]
+            N[c, j] = N3[c, i]
+        t[j] = thr[i]
+    return X, N, t
