@@ -252,3 +252,128 @@ def test_ransac_hypotheses(k):
     H, o = kernels.ransac_hypotheses(X, table, up)
     _same(H, Hr)
     _same(o, off)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_ramp_cells_points_and_largest_component(seed):
+    rng = np.random.default_rng(seed)
+    h, w = 60, 80
+    mask = (rng.random((h, w)) < 0.55).astype(np.uint8)
+    n, lab = cv2.connectedComponents(mask, connectivity=8, ltype=cv2.CV_32S)
+    nl, lab = n - 1, lab.reshape(-1)
+    seed_cells = np.sort(rng.choice(h * w, 300, replace=False))
+    min_count = max(3, 0.05 * len(seed_cells))
+    cnt = np.bincount(lab[seed_cells], minlength=nl + 1)
+    cnt[0] = 0
+    keep = np.nonzero(cnt >= min_count)[0]
+    R_ref = np.nonzero(np.isin(lab, keep))[0]
+    nk, R, rs, cs = kernels.ramp_cells(lab, seed_cells, nl, min_count, w)
+    assert nk == len(keep) > 0
+    _same(R, R_ref)
+    rr_, cc_ = np.divmod(R_ref, w)
+    assert (rs, cs) == (rr_.max() - rr_.min(), cc_.max() - cc_.min())
+    # the floor's / remainder's largest component
+    m = mask.reshape(-1).astype(bool)
+    c2 = np.bincount(lab[m], minlength=nl + 1)
+    c2[0] = 0
+    k = int(np.argmax(c2))
+    size, sel = kernels.largest_component(lab, m, nl)
+    assert size == c2[k]
+    _same(sel, np.nonzero(lab == k)[0])
+    # the ramp's points and the cells away from the landings
+    G = rng.uniform(-1, 1, (4, h * w)).astype(np.float32)
+    thr = rng.uniform(0.01, 0.2, h * w).astype(np.float32)
+    for h_low, h_up, min_rel in ((None, None, 20), (-0.5, None, 20), (-0.5, 0.4, 20), (-0.5, 0.4, 10 ** 6)):
+        GR = np.take(G, R_ref, axis=1)
+        rel = np.ones(len(R_ref), bool)
+        thrR = thr[R_ref]
+        if h_low is not None:
+            rel &= GR[2] - np.float32(h_low) > 2 * thrR
+        if h_up is not None:
+            rel &= np.float32(h_up) - GR[2] > 2 * thrR
+        if np.count_nonzero(rel) < min_rel:
+            rel[:] = True
+        got = kernels.ramp_points(R_ref, G, thr, h_low is not None, np.float32(h_low or 0.0), h_up is not None,
+                                  np.float32(h_up or 0.0), min_rel)
+        for a, b in zip(got, (GR[0], GR[1], GR[2], thrR, rel)):
+            _same(a, b)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_landing_outer(seed):
+    rng = np.random.default_rng(seed)
+    M = 500
+    s_all = rng.uniform(0, 1, M).astype(np.float32)
+    s_all[:40] = np.float32(0.5)  # ties at the cut
+    h_all = rng.normal(0.1, 0.02 if seed else 0.2, M).astype(np.float32)
+    d_all = rng.normal(0, 0.01, M).astype(np.float32)
+    sel = np.sort(rng.choice(M, 101, replace=False))
+    for far_low in (True, False):
+        sb = s_all[sel]
+        cut = np.partition(sb, len(sel) // 2)[len(sel) // 2]
+        outer = sel[sb <= cut] if far_low else sel[sb >= cut]
+        hs = np.sort(h_all[outer])
+        m = len(hs)
+        med = hs[m // 2]
+        flat = not (hs[(3 * m) // 4] - hs[m // 4] > 0.05)
+        md = np.partition(np.abs(d_all[outer]), m // 2)[m // 2]
+        mh = np.partition(np.abs(hs - np.float32(med)), m // 2)[m // 2]
+        o, f, me, a, b = kernels.landing_outer(sel, s_all, h_all, d_all, far_low)
+        _same(o, outer)
+        assert (f, float(me), float(a), float(b)) == (flat, float(med), float(md), float(mh))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_side_bins(seed):
+    rng = np.random.default_rng(seed)
+    n = 400
+    s = rng.uniform(-0.3, 1.7, n).astype(np.float32)
+    q = rng.uniform(-0.6, 0.6, n).astype(np.float32)
+    lo, hi = float(s.min()), float(s.max())
+    nb = int(min(10, max(3, (hi - lo) / 0.15)))
+    span = max(hi - lo, 1e-9)
+    qlo = float(q.min())
+    qspan = float(q.max()) - qlo + 1.0
+    bi = np.minimum(((s - lo) * np.float32(nb / span)).astype(np.int64), nb - 1)
+    order = np.argsort(bi * qspan + (q - np.float32(qlo)))
+    starts = np.searchsorted(bi[order], np.arange(nb + 1))
+    okb = (starts[1:] - starts[:-1]) >= 3
+    first, last, unique = kernels.side_bins(s, q, nb, np.float32(nb / span), qspan, np.float32(qlo))
+    assert unique
+    _same(first, order[starts[:-1][okb]])
+    _same(last, order[starts[1:][okb] - 1])
+    q2 = q.copy()
+    b0 = np.nonzero(bi == bi[order[0]])[0]
+    q2[b0[:2]] = q2[order[0]]  # two points of one bin share its smallest key: flagged
+    assert not kernels.side_bins(s, q2, nb, np.float32(nb / span), qspan, np.float32(qlo))[2]
+
+
+def test_context_masks_spacing_gather():
+    rng = np.random.default_rng(5)
+    h, w = 60, 80
+    M = h * w
+    r = rng.uniform(0, 5, M).astype(np.float32)
+    nvalid, valid = rng.random(M) < 0.8, rng.random(M) < 0.9
+    cos_up = rng.uniform(0.9, 1.0, M).astype(np.float32)
+    a, b, clo, chi = np.float32(0.008), np.float32(0.0015), np.float32(math.cos(0.026)), np.float32(math.cos(0.28))
+    cos_up[:20] = clo  # at the thresholds
+    cos_up[20:40] = chi
+    thr, level, not_wall, cand = kernels.context_masks(r, nvalid, cos_up, valid, a, b, clo, chi)
+    _same(thr, a + b * r * r)
+    _same(level, nvalid & (cos_up >= clo))
+    nw = ~(nvalid & (cos_up < chi))
+    _same(not_wall, nw)
+    _same(cand, valid & nw)
+    s_all = rng.normal(size=M).astype(np.float32)
+    idx = np.array([0, 5, w - 1, M - 1, M - w, 3 * w + 7], np.int64)
+    i = idx[:, None]
+    nb = np.minimum(np.maximum(i + np.array([[-w, w, -1, 1]]), 0), M - 1)
+    ref = np.where(valid[nb], np.abs(s_all[nb] - s_all[i]), 0.0).max(axis=1)
+    _same(kernels.spacing(s_all, valid, idx, h, w), ref.astype(np.float64))
+    P3 = rng.normal(size=(3, M)).astype(np.float32)
+    N3 = rng.normal(size=(3, M)).astype(np.float32)
+    sub = np.arange(M)[::7]
+    X, N, t = kernels.gather_f64(P3, N3, thr, sub)
+    _same(X, np.take(P3, sub, axis=1).astype(np.float64))
+    _same(N, np.take(N3, sub, axis=1).astype(np.float64))
+    _same(t, thr[sub].astype(np.float64))
