@@ -13,6 +13,8 @@ order (means, matrix products) stay in numpy. Compiled on first use and cached o
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -521,3 +523,40 @@ def gather_f64(P3, N3, thr, idx):
             N[c, j] = N3[c, i]
         t[j] = thr[i]
     return X, N, t
+
+
+@numba.njit(cache=True, nogil=True)
+def theil_sen_skew(s_ext, q_ext, usable, nk):
+    """``rectangle``'s side skew: the Theil-Sen slope (median of the slopes between pairs of usable
+    extremes on the same side, pairs more than 0.1 m apart along s) of the two sides (extremes
+    ``[:nk]`` and ``[nk:]``), a side counting with >= 4 usable extremes spanning >= 0.4 m; the
+    angle ``atan`` of it, 0 with fewer than 3 slopes. Float64, as the pure-Python version it
+    replaces (the same products, quotients, sort and libm atan)."""
+    slopes = np.empty(2 * nk * nk)
+    m = 0
+    for side in range(2):
+        a0 = side * nk
+        cnt = 0
+        smin, smax = np.inf, -np.inf
+        for i in range(a0, a0 + nk):
+            if usable[i]:
+                cnt += 1
+                smin = min(smin, s_ext[i])
+                smax = max(smax, s_ext[i])
+        if cnt < 4 or smax - smin < 0.4:
+            continue
+        for i in range(a0, a0 + nk):
+            if not usable[i]:
+                continue
+            for j in range(i + 1, a0 + nk):
+                if not usable[j]:
+                    continue
+                ds = s_ext[j] - s_ext[i]
+                if abs(ds) > 0.1:
+                    slopes[m] = (q_ext[j] - q_ext[i]) / ds
+                    m += 1
+    if m < 3:
+        return 0.0
+    v = np.sort(slopes[:m])
+    k = v[m // 2] if m % 2 else 0.5 * (v[m // 2 - 1] + v[m // 2])
+    return math.atan(k)

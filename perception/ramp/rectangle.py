@@ -240,7 +240,7 @@ def build_detection(ctx: Context, pl: InclinePlane, taken: np.ndarray | None):
     Rrel = R[rel]
     hl, hu = (h_low if h_low is not None else None), (h_up if h_up is not None else None)
     ext = _side_extremes(ctx, sR[rel], qR[rel], Rrel, g, l, n, dpl, hl, hu)
-    skew = _skew(ext) if ext is not None else 0.0
+    skew = ext[6] if ext is not None else 0.0  # the sides' Theil-Sen skew (kernels.theil_sen_skew)
     if abs(skew) < SKEW_SNAP_RAD or abs(skew) > MAX_SKEW_RAD:
         skew = 0.0
     cs, sn = math.cos(skew), math.sin(skew)
@@ -250,7 +250,7 @@ def build_detection(ctx: Context, pl: InclinePlane, taken: np.ndarray | None):
         # side positions in the rotated frame: median of the usable extremes
         q1s = [-sn * s_ + cs * q_ for s_, q_, ok in zip(*ext[:3]) if ok] or \
               [-sn * s_ + cs * q_ for s_, q_ in zip(*ext[:2])]
-        q2s = [-sn * s_ + cs * q_ for s_, q_, ok in zip(*ext[3:]) if ok] or \
+        q2s = [-sn * s_ + cs * q_ for s_, q_, ok in zip(*ext[3:6]) if ok] or \
               [-sn * s_ + cs * q_ for s_, q_ in zip(*ext[3:5])]
         q_min, q_max = _pymed(q1s), _pymed(q2s)
     else:
@@ -383,7 +383,8 @@ def _side_extremes(ctx: Context, s, q, idx, g, l, n, dpl, h_low, h_up):
     else:
         usable = np.ones(len(cells), bool)
     return (s_ext[:nk].tolist(), q_ext[:nk].tolist(), usable[:nk].tolist(),
-            s_ext[nk:].tolist(), q_ext[nk:].tolist(), usable[nk:].tolist())
+            s_ext[nk:].tolist(), q_ext[nk:].tolist(), usable[nk:].tolist(),
+            kernels.theil_sen_skew(s_ext, q_ext, usable, nk))
 
 
 def _skew(ext) -> float:
@@ -393,9 +394,10 @@ def _skew(ext) -> float:
     at least 0.4 m along s (less cannot tell a skew from a wrong extreme); one such side is enough
     (an oblique view often has only one side in the image: the other is cut by the field of
     view, whose extremes are unusable), 0 when neither qualifies. Pure Python: a dozen points a
-    side."""
+    side. The detector runs the same steps in :func:`perception.ramp.kernels.theil_sen_skew`
+    (``_side_extremes``' last element); this is their reference (tests/unit/test_ramp_kernels.py)."""
     slopes = []
-    for s_, q_, ok in (ext[:3], ext[3:]):
+    for s_, q_, ok in (ext[:3], ext[3:6]):
         pts = [(a, b) for a, b, k in zip(s_, q_, ok) if k]
         if len(pts) < 4 or max(a for a, _ in pts) - min(a for a, _ in pts) < 0.4:
             continue

@@ -377,3 +377,22 @@ def test_context_masks_spacing_gather():
     _same(X, np.take(P3, sub, axis=1).astype(np.float64))
     _same(N, np.take(N3, sub, axis=1).astype(np.float64))
     _same(t, thr[sub].astype(np.float64))
+
+
+def test_theil_sen_skew_matches_the_python_reference():
+    from perception.ramp.rectangle import _skew
+
+    rng = np.random.default_rng(7)
+    hits = 0
+    for trial in range(300):
+        nk = int(rng.integers(1, 11))
+        s_ext = np.sort(rng.uniform(0, rng.uniform(0.2, 2.0), 2 * nk))
+        q_ext = rng.normal(0, 0.5, 2 * nk) + rng.normal(0, 0.3) * s_ext
+        usable = rng.random(2 * nk) < 0.8
+        ext = (s_ext[:nk].tolist(), q_ext[:nk].tolist(), usable[:nk].tolist(),
+               s_ext[nk:].tolist(), q_ext[nk:].tolist(), usable[nk:].tolist())
+        ref = _skew(ext)
+        got = kernels.theil_sen_skew(s_ext, q_ext, usable, nk)
+        assert got == ref or (got != got and ref != ref)
+        hits += ref != 0.0
+    assert hits > 50
