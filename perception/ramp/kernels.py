@@ -560,3 +560,135 @@ def theil_sen_skew(s_ext, q_ext, usable, nk):
     v = np.sort(slopes[:m])
     k = v[m // 2] if m % 2 else 0.5 * (v[m // 2 - 1] + v[m // 2])
     return math.atan(k)
+
+
+@numba.njit(cache=True, nogil=True)
+def _pairwise_block(a, lo, n):
+    """numpy's pairwise sum of a block of ``n <= 128`` elements ``a[lo:lo + n]`` (8 accumulators,
+    a -0.0 start below 8 elements)."""
+    if n < 8:
+        res = -0.0
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - (n % 8):
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@numba.njit(cache=True, nogil=True)
+def _pairwise_sum(a, lo, n):
+    """numpy's pairwise summation of ``a[lo:lo + n]`` (float64, contiguous): above 128 elements
+    the halves (split at a multiple of 8) summed separately and added, blocks as
+    ``_pairwise_block``; so ``0.0 + _pairwise_sum(a, 0, len(a))`` is ``a.sum()`` bit for bit
+    (tests/unit/test_ramp_kernels.py checks it against numpy). The recursion is unrolled onto a
+    stack (numba's on-disk cache does not take recursive functions)."""
+    if n <= 128:
+        return _pairwise_block(a, lo, n)
+    st_lo = np.empty(64, np.int64)
+    st_n = np.empty(64, np.int64)
+    st_stage = np.empty(64, np.int64)
+    st_val = np.empty(64)
+    st_lo[0], st_n[0], st_stage[0] = lo, n, 0
+    sp = 1
+    ret = 0.0
+    while sp > 0:
+        top = sp - 1
+        l, m = st_lo[top], st_n[top]
+        if m <= 128:
+            ret = _pairwise_block(a, l, m)
+            sp -= 1
+            continue
+        n2 = m // 2
+        n2 -= n2 % 8
+        if st_stage[top] == 0:  # the left half first
+            st_stage[top] = 1
+            st_lo[sp], st_n[sp], st_stage[sp] = l, n2, 0
+            sp += 1
+        elif st_stage[top] == 1:  # its sum kept, then the right half
+            st_val[top] = ret
+            st_stage[top] = 2
+            st_lo[sp], st_n[sp], st_stage[sp] = l + n2, m - n2, 0
+            sp += 1
+        else:
+            ret = st_val[top] + ret
+            sp -= 1
+    return ret
+
+
+@numba.njit(cache=True, nogil=True)
+def np_sum(a):
+    """``a.sum()`` of a contiguous float64 array, as numpy computes it."""
+    return 0.0 + _pairwise_sum(a, 0, a.shape[0])
+
+
+@numba.njit(cache=True, nogil=True)
+def hinge_fit(sR, hR, thrR, tan_t, dpl, n_g, n_up, s_end, high, steps, min_chi2):
+    """:func:`perception.ramp.hinge.hinge_level` in one pass: the end zone's points, the weighted
+    squared residuals of the plane and of the hinge at ``steps`` crease positions (np.linspace's
+    points, the stop dropped), each summed as numpy sums (``np_sum``), the best crease and the
+    tests. Returns (found, level)."""
+    m = sR.shape[0]
+    k = 0
+    for i in range(m):  # the first extreme, as np.argmax / np.argmin
+        if (sR[i] > sR[k]) if high else (sR[i] < sR[k]):
+            k = i
+    L = min(1.0, 3.0 * np.float64(thrR[k]) / max(tan_t, 1e-6))
+    lim = np.float32(s_end - L) if high else np.float32(s_end + L)
+    nz = 0
+    for i in range(m):
+        if (sR[i] > lim) if high else (sR[i] < lim):
+            nz += 1
+    if nz < 12:
+        return False, 0.0
+    sz = np.empty(nz)
+    hz = np.empty(nz)
+    w = np.empty(nz)
+    j = 0
+    for i in range(m):
+        if (sR[i] > lim) if high else (sR[i] < lim):
+            sz[j] = np.float64(sR[i])
+            hz[j] = np.float64(hR[i])
+            t = np.float64(thrR[i])
+            w[j] = 1.0 / (t * t)
+            j += 1
+    start = s_end - L if high else s_end + L
+    step = (s_end - start) / steps
+    term = np.empty(nz)
+    best_b, best = 0, np.inf
+    cb = 0.0
+    for b in range(steps):
+        c = np.float64(b) * step + start
+        for i in range(nz):
+            S = min(sz[i], c) if high else max(sz[i], c)
+            e = hz[i] - (dpl - n_g * S) / n_up
+            term[i] = (e * e) * w[i]
+        sse = np_sum(term)
+        if b == 0 or sse < best:  # the first minimum, as np.argmin
+            best, best_b, cb = sse, b, c
+    for i in range(nz):
+        e = hz[i] - (dpl - n_g * sz[i]) / n_up
+        term[i] = (e * e) * w[i]
+    sse0 = np_sum(term)
+    beyond = 0
+    for i in range(nz):
+        if (sz[i] > cb) if high else (sz[i] < cb):
+            beyond += 1
+    if beyond < 6 or 4.0 * (sse0 - best) < min_chi2:
+        return False, 0.0
+    return True, (dpl - n_g * cb) / n_up

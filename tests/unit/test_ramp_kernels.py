@@ -396,3 +396,53 @@ def test_theil_sen_skew_matches_the_python_reference():
         assert got == ref or (got != got and ref != ref)
         hits += ref != 0.0
     assert hits > 50
+
+
+def test_np_sum_is_numpys_sum():
+    rng = np.random.default_rng(11)
+    for n in list(range(0, 300)) + [511, 512, 513, 1000, 4097, 20000]:
+        a = rng.normal(size=n) * 10.0 ** rng.uniform(-4, 4, n)
+        assert kernels.np_sum(a) == a.sum()
+
+
+def _hinge_reference(sR, hR, thrR, tan_t, dpl, n_g, n_up, s_end, high, steps=12, min_chi2=9.0):
+    """perception/ramp/hinge.py's numpy version before the kernel."""
+    k = int(np.argmax(sR)) if high else int(np.argmin(sR))
+    L = min(1.0, 3.0 * float(thrR[k]) / max(tan_t, 1e-6))
+    z = sR > np.float32(s_end - L) if high else sR < np.float32(s_end + L)
+    if np.count_nonzero(z) < 12:
+        return None
+    sz = sR[z].astype(np.float64)
+    hz = hR[z].astype(np.float64)
+    w = 1.0 / thrR[z].astype(np.float64) ** 2
+    c = np.linspace(s_end - L, s_end, steps + 1)[:-1] if high else np.linspace(s_end + L, s_end, steps + 1)[:-1]
+    S = np.minimum(sz[None, :], c[:, None]) if high else np.maximum(sz[None, :], c[:, None])
+    sse = (((hz[None, :] - (dpl - n_g * S) / n_up) ** 2) * w).sum(axis=1)
+    sse0 = float((((hz - (dpl - n_g * sz) / n_up) ** 2) * w).sum())
+    b = int(np.argmin(sse))
+    beyond = np.count_nonzero(sz > c[b]) if high else np.count_nonzero(sz < c[b])
+    if beyond < 6 or 4.0 * (sse0 - float(sse[b])) < min_chi2:
+        return None
+    return (dpl - n_g * float(c[b])) / n_up
+
+
+def test_hinge_fit_matches_the_numpy_steps():
+    rng = np.random.default_rng(13)
+    found = 0
+    for trial in range(120):
+        n = int(rng.integers(20, 600))
+        tilt = rng.uniform(0.03, 0.15)
+        n_g, n_up = -math.sin(tilt), math.cos(tilt)
+        dpl = rng.uniform(-1.2, -0.8)
+        sR = rng.uniform(0.5, 3.0, n).astype(np.float32)
+        s_c = rng.uniform(2.2, 3.2)  # a crease near the high end in some trials, beyond it in others
+        h = (dpl - n_g * np.minimum(sR.astype(np.float64), s_c)) / n_up
+        thrR = (0.008 + 0.0015 * sR ** 2).astype(np.float32)
+        hR = (h + rng.normal(0, 0.002, n)).astype(np.float32)
+        for high in (True, False):
+            s_end = float(sR.max() if high else sR.min())
+            ref = _hinge_reference(sR, hR, thrR, math.tan(tilt), dpl, n_g, n_up, s_end, high)
+            ok, lvl = kernels.hinge_fit(sR, hR, thrR, math.tan(tilt), dpl, n_g, n_up, s_end, high, 12, 9.0)
+            assert (lvl if ok else None) == ref
+            found += ref is not None
+    assert found > 10
