@@ -375,8 +375,7 @@ def landing_outer(sel, s_all, h_all, d_all, far_low):
     in ascending index order; whether its heights lie at one level (interquartile range <= 5 cm,
     float32); the upper median height and the upper medians of ``|d|`` and of the heights'
     deviation from it. Returns (outer, level, med, med |d|, med |h - med|)."""
-    sb = np.sort(s_all[sel])
-    cut = sb[len(sel) // 2]
+    cut = np.partition(s_all[sel], len(sel) // 2)[len(sel) // 2]  # order statistics: exact values
     n = 0
     for k in range(len(sel)):
         v = s_all[sel[k]]
@@ -392,9 +391,9 @@ def landing_outer(sel, s_all, h_all, d_all, far_low):
     hs = np.sort(h_all[outer])
     med = hs[n // 2]
     flat = not (hs[(3 * n) // 4] - hs[n // 4] > np.float32(0.05))
-    ad = np.sort(np.abs(d_all[outer]))
-    ah = np.sort(np.abs(hs - med))
-    return outer, flat, med, ad[n // 2], ah[n // 2]
+    ad = np.partition(np.abs(d_all[outer]), n // 2)[n // 2]
+    ah = np.partition(np.abs(hs - med), n // 2)[n // 2]
+    return outer, flat, med, ad, ah
 
 
 @numba.njit(cache=True, nogil=True)
