@@ -189,9 +189,10 @@ def _unit_up(up, source: str) -> np.ndarray:
         u = np.asarray(up, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError):
         raise WheelsimError(f"detect_ramps: up_cam must be 3 numbers, got {up!r}") from None
-    if u.shape != (3,) or not np.all(np.isfinite(u)) or np.linalg.norm(u) < 1e-9:
+    nu = np.linalg.norm(u) if u.shape == (3,) else 0.0
+    if u.shape != (3,) or not np.all(np.isfinite(u)) or nu < 1e-9:
         raise WheelsimError(f"detect_ramps: up_cam must be a finite non-zero 3-vector, got {up!r}")
-    return u / np.linalg.norm(u)
+    return u / nu
 
 
 #: How an input reaches the detector (``Prepared.route``, ``RampDetectionResult.route``): a Frame;

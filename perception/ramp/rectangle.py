@@ -114,9 +114,9 @@ def _landing(ctx: Context, sel: np.ndarray, s_all, h_all, d_all, side: float,
     # are level lines: a few rows can look like one level)
     so = s_all[outer].astype(np.float64)
     ho = h_all[outer].astype(np.float64)
-    so -= so.mean()
+    so -= kernels.np_sum(so) / len(so)  # = so.mean() (numpy's own summation, kernels.np_sum)
     vs = float(so @ so)
-    rise = abs(float(so @ (ho - ho.mean())) / vs) if vs > 0 else math.inf
+    rise = abs(float(so @ (ho - kernels.np_sum(ho) / len(ho))) / vs) if vs > 0 else math.inf
     if rise > 0.5 * tan_t:
         return None
     if float(med_d) <= 2.0 * float(med_h) + LANDING_MIN_OFFSET_M:
@@ -154,7 +154,7 @@ def build_detection(ctx: Context, pl: InclinePlane, taken: np.ndarray | None):
         # least squares on the RANSAC inliers first (the landing tests compare distances to the
         # plane; a 3-point hypothesis can be a few tenths of a degree off)
         wt = 1.0 / ctx.thr[pl.inliers].astype(np.float64) ** 2
-        n, dpl = height_fit(np.take(P3, pl.inliers, axis=1).astype(np.float64), g, l, up, wt / wt.mean())
+        n, dpl = height_fit(np.take(P3, pl.inliers, axis=1).astype(np.float64), g, l, up, wt / (kernels.np_sum(wt) / len(wt)))
         n_up = float(n @ up)
         if not math.cos(p.plane_tilt_max_rad) <= n_up <= math.cos(p.plane_tilt_min_rad):
             return None, pl.inliers, pl.inliers[:0], "not_incline"

@@ -71,13 +71,14 @@ def level_reference(prep: Prepared, params: RampParams) -> Prepared:
     r = prep.rng[sel].astype(np.float64)
     thr = params.dist_thr_m + params.dist_thr_r2 * r * r
     wt = 1.0 / thr**2
-    nf, d = height_fit(X, g, l, u0, wt / wt.mean())
+    nf, d = height_fit(X, g, l, u0, wt / (kernels.np_sum(wt) / len(wt)))  # (np_sum: wt.sum(), bit for bit)
     keep = np.abs(nf @ X - d) < 2.5 * thr
     n_keep = np.count_nonzero(keep)
     if n_keep < need:
         return prep
     if n_keep < len(keep):  # (keeping every point, the refit is the same fit: skipped)
-        nf, d = height_fit(X[:, keep], g, l, u0, wt[keep] / wt[keep].mean())
+        wk = wt[keep]
+        nf, d = height_fit(X[:, keep], g, l, u0, wk / (kernels.np_sum(wk) / len(wk)))
     if not LEVEL_MIN_CORRECTION_RAD <= math.acos(min(1.0, float(nf @ u0))) <= params.level_max_correction_rad:
         return prep
     N3 = prep.N3
