@@ -113,4 +113,4 @@ def _run(prep: Prepared, params: RampParams, t0: float, timings: dict) -> RampDe
 
 def _rejection(prep: Prepared, pl, idx: np.ndarray, reason: str) -> RampRejection:
     """The report of an incline plane that gave no detection (its RANSAC plane, the points examined)."""
-    return RampRejection(reason, pl.tilt, pl.n, prep.points(idx).mean(axis=0), len(idx))
+    return RampRejection._from_detector(reason, pl.tilt, pl.n, prep.points(idx).mean(axis=0), len(idx))

@@ -190,6 +190,25 @@ class RampRejection:
         object.__setattr__(self, "tilt_rad", float(self.tilt_rad))
         object.__setattr__(self, "n_points", int(self.n_points))
 
+    @classmethod
+    def _from_detector(cls, reason: str, tilt_rad, normal_cam, centroid_cam, n_points) -> "RampRejection":
+        """The detector's own rejections without the generic checks' overhead (one buffer, one
+        finiteness test); anything the checks would refuse goes through them (and raises)."""
+        buf = np.empty(6)
+        buf[:3] = normal_cam
+        buf[3:] = centroid_cam
+        if reason not in REJECTION_REASONS or not np.isfinite(buf).all() or np.shape(normal_cam) != (3,) \
+                or np.shape(centroid_cam) != (3,):
+            return cls(reason, tilt_rad, normal_cam, centroid_cam, n_points)
+        buf.setflags(write=False)
+        obj = object.__new__(cls)
+        object.__setattr__(obj, "reason", reason)
+        object.__setattr__(obj, "tilt_rad", float(tilt_rad))
+        object.__setattr__(obj, "normal_cam", buf[:3])
+        object.__setattr__(obj, "centroid_cam", buf[3:])
+        object.__setattr__(obj, "n_points", int(n_points))
+        return obj
+
     def to_dict(self) -> dict:
         return {"reason": self.reason, "tilt_rad": self.tilt_rad, "tilt_deg": math.degrees(self.tilt_rad),
                 "normal_cam": self.normal_cam.tolist(), "centroid_cam": self.centroid_cam.tolist(),
