@@ -9,7 +9,8 @@ fused multiply-adds), so the results are the same bytes (tests/unit/test_ramp_ke
 each kernel with the numpy steps it replaces). Matrix and dot products (BLAS, whose summation
 order is its own) stay in numpy; plain sums and means of contiguous float64 vectors use
 ``np_sum``, numpy's pairwise summation repeated step for step. Compiled on first use and cached
-on disk (``perception/ramp/__pycache__``; ~10 s once in a fresh checkout).
+on disk (``perception/ramp/__pycache__``): ~19 s CPU once in a fresh checkout (measured at
+load 11), then ~0.3 s per process to load them.
 
 Modules: ``kernels_grid`` (block means, cells, normals, per-call masks), ``kernels_plane``
 (RANSAC, components, ``np_sum``, the hinge fit), ``kernels_rect`` (the rectangle stage).
