@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from perception.ramp import kernels
 from perception.ramp.params import RampParams
 from perception.ramp.preprocess import Prepared
 
@@ -40,9 +41,12 @@ def height_fit(X: np.ndarray, g: np.ndarray, l: np.ndarray, up: np.ndarray,
     same plane as the orthogonal fit on exact data. Normal equations solved by Cramer's rule:
     one matrix product instead of an eigen-decomposition's per-call overhead. Returns (unit
     up-facing normal, d)."""
-    W = np.array([g, l, up]) @ X  # (3, k): s, q, h
-    s_, q_, h_ = W
-    A = np.stack([s_, q_, np.ones_like(s_)])
+    # A = [s; q; 1]: the first two rows of the projection written in place (np.stack and
+    # ones_like cost more than the product here); the same values, the same matrix products
+    A = np.empty((3, X.shape[1]))
+    np.matmul(np.array([g, l, up]), X, out=A)  # (3, k): s, q, h
+    h_ = A[2].copy()
+    A[2] = 1.0
     Aw = A * wt if wt is not None else A
     M = Aw @ A.T
     r = Aw @ h_
@@ -96,11 +100,12 @@ class Context:
         self.prep, self.params = prep, params
         self.up = prep.up
         self.up32 = prep.up.astype(np.float32)
-        r = prep.rng
-        self.thr = np.float32(params.dist_thr_m) + np.float32(params.dist_thr_r2) * r * r
-        self.level = prep.nvalid & (prep.cos_up >= np.float32(math.cos(params.incline_min_rad)))
-        self.not_wall = ~(prep.nvalid & (prep.cos_up < np.float32(math.cos(params.incline_max_rad))))
-        self.cand = prep.valid & self.not_wall  # landing candidates: valid, no wall-like normal
+        # thr = a + b r^2 (range-dependent distance threshold); level normals; no wall-like normal;
+        # landing candidates: valid, no wall-like normal (one pass: kernels.context_masks)
+        self.thr, self.level, self.not_wall, self.cand = kernels.context_masks(
+            prep.rng, prep.nvalid, prep.cos_up, prep.valid, np.float32(params.dist_thr_m),
+            np.float32(params.dist_thr_r2), np.float32(math.cos(params.incline_min_rad)),
+            np.float32(math.cos(params.incline_max_rad)))
         self.border = _border(prep.shape) if prep.shape is not None else None
         self.table = _ransac_table(int(params.ransac_seed), int(params.ransac_iters))
 
@@ -133,12 +138,10 @@ def extract_inclines(ctx: Context, idx: np.ndarray) -> list[InclinePlane]:
         lab, nl = prep.components(mask)
         if nl == 0:
             break
-        cnt = np.bincount(lab[rest], minlength=nl + 1)
-        cnt[0] = 0
-        k = int(np.argmax(cnt))
-        if cnt[k] < p.min_cluster_points:
+        # the largest component (rest is ascending, so its cells are rest[lab[rest] == k])
+        size, rem = kernels.largest_component(lab, mask, nl)
+        if size < p.min_cluster_points:
             break
-        rem = rest[lab[rest] == k]
     return out
 
 
@@ -157,22 +160,12 @@ def _ransac(ctx: Context, idx: np.ndarray):
         return None
     step = max(1, n_all // 512)
     sub = idx[::step]
-    X = np.take(prep.P3, sub, axis=1).astype(np.float64)  # (3, k)
-    N = np.take(prep.N3, sub, axis=1).astype(np.float64)
-    thr = ctx.thr[sub].astype(np.float64)
+    X, N, thr = kernels.gather_f64(prep.P3, prep.N3, ctx.thr, sub)  # (3, k), (3, k), (k,) float64
     k = X.shape[1]
     cos_off = math.cos(p.plane_offset_rad)
-    tri = (ctx.table * k).astype(np.int64)
-    A, B, C = X[:, tri[0]], X[:, tri[1]], X[:, tri[2]]
-    e1, e2 = B - A, C - A
-    H = np.stack([e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]])
-    hn = np.sqrt((H * H).sum(axis=0))
-    good = hn > 1e-12
-    if not good.any():
+    H, off = kernels.ransac_hypotheses(X, ctx.table, ctx.up)  # the 24 planes in one pass
+    if H.shape[1] == 0:
         return None
-    H = H[:, good] / hn[good]
-    H *= np.where(ctx.up @ H < 0, -1.0, 1.0)
-    off = (H * A[:, good]).sum(axis=0)
     score = ((np.abs(H.T @ X - off[:, None]) < thr) & (np.abs(H.T @ N) >= cos_off)).sum(axis=1)
     b = int(np.argmax(score))
     n, d = H[:, b], float(off[b])

@@ -32,6 +32,7 @@ import math
 
 import numpy as np
 
+from perception.ramp import kernels
 from perception.ramp.hinge import hinge_level
 from perception.ramp.incline import Context, InclinePlane, height_fit
 from perception.ramp.params import verdict
@@ -82,19 +83,17 @@ def _spacing(prep: Prepared, idx: list[int], s_all: np.ndarray) -> list[float]:
     if prep.shape is None:
         return [float(prep.link) if prep.link else 0.05] * len(idx)
     h, w = prep.shape
-    i = np.asarray(idx, np.int64)[:, None]
-    nb = np.minimum(np.maximum(i + np.array([[-w, w, -1, 1]]), 0), h * w - 1)
-    off = np.abs(s_all[nb] - s_all[i])
-    return np.where(prep.valid[nb], off, 0.0).max(axis=1).tolist()
+    return kernels.spacing(s_all, prep.valid, np.asarray(idx, np.int64), h, w).tolist()
 
 
-def _landing(ctx: Context, band: np.ndarray, s_all, h_all, d_all, side: float, h_end: float,
-             tol: float, tan_t: float, n_ramp: np.ndarray) -> float | None:
-    """Height of a level landing in ``band`` (beyond one end of the incline), or None.
+def _landing(ctx: Context, sel: np.ndarray, s_all, h_all, d_all, side: float,
+             tan_t: float, n_ramp: np.ndarray) -> float | None:
+    """Height of a level landing among the candidates ``sel`` (beyond one end of the incline), or None.
 
-    Candidates are the band's points without a wall-like normal whose height is within ``tol``
-    of ``h_end``, the plane's height at the incline's end (a flush landing lies there; the floor
-    beside a narrow upper landing, or a lower floor, does not). The outer half of the candidates
+    Candidates (:func:`perception.ramp.kernels.plan_bands`) are the band's points without a
+    wall-like normal whose height is within a tolerance of the plane's height at the incline's
+    end (a flush landing lies there; the floor beside a narrow upper landing, or a lower floor,
+    does not). The outer half of the candidates
     along the run (farther from the incline) is a landing when it lies at one height
     (interquartile range under 5 cm) and that level explains it at least twice as well as the
     ramp's plane does, with a margin of ``LANDING_MIN_OFFSET_M`` (median residuals), or when
@@ -103,28 +102,24 @@ def _landing(ctx: Context, band: np.ndarray, s_all, h_all, d_all, side: float, h
     not required: far landings are often too thin in the image for the normal window, and near
     the crease their normals blend with the ramp's.
     """
-    sel = np.nonzero(band & ctx.cand & (np.abs(h_all - np.float32(h_end)) < np.float32(tol)))[0]
     k = len(sel)
     if k < 12:
         return None
-    sb = s_all[sel]
-    cut = np.partition(sb, k // 2)[k // 2]
-    outer = sel[sb >= cut] if side < 0 else sel[sb <= cut]
-    hs = np.sort(h_all[outer])
-    m = len(hs)
-    med = float(hs[m // 2])
-    if hs[(3 * m) // 4] - hs[m // 4] > 0.05:  # not one level surface
+    # the outer half, its level test (interquartile range), median height and residual medians
+    outer, flat, med, med_d, med_h = kernels.landing_outer(sel, s_all, h_all, d_all, side > 0)
+    med = float(med)
+    if not flat:  # not one level surface
         return None
     # its heights must not rise along the run like the ramp's (rows of a ramp seen head-on
     # are level lines: a few rows can look like one level)
     so = s_all[outer].astype(np.float64)
     ho = h_all[outer].astype(np.float64)
-    so -= so.mean()
+    so -= kernels.np_sum(so) / len(so)  # = so.mean() (numpy's own summation, kernels.np_sum)
     vs = float(so @ so)
-    rise = abs(float(so @ (ho - ho.mean())) / vs) if vs > 0 else math.inf
+    rise = abs(float(so @ (ho - kernels.np_sum(ho) / len(ho))) / vs) if vs > 0 else math.inf
     if rise > 0.5 * tan_t:
         return None
-    if _med(np.abs(d_all[outer])) <= 2.0 * _med(np.abs(hs - np.float32(med))) + LANDING_MIN_OFFSET_M:
+    if float(med_d) <= 2.0 * float(med_h) + LANDING_MIN_OFFSET_M:
         # too close to the plane to tell by distance (a sliver of landing in view, or a
         # shallow ramp): accept when some of it has level normals, which a ramp has not, and
         # either most of its normals are level or its heights are flat along the run
@@ -159,7 +154,7 @@ def build_detection(ctx: Context, pl: InclinePlane, taken: np.ndarray | None):
         # least squares on the RANSAC inliers first (the landing tests compare distances to the
         # plane; a 3-point hypothesis can be a few tenths of a degree off)
         wt = 1.0 / ctx.thr[pl.inliers].astype(np.float64) ** 2
-        n, dpl = height_fit(np.take(P3, pl.inliers, axis=1).astype(np.float64), g, l, up, wt / wt.mean())
+        n, dpl = height_fit(np.take(P3, pl.inliers, axis=1).astype(np.float64), g, l, up, wt / (kernels.np_sum(wt) / len(wt)))
         n_up = float(n @ up)
         if not math.cos(p.plane_tilt_max_rad) <= n_up <= math.cos(p.plane_tilt_min_rad):
             return None, pl.inliers, pl.inliers[:0], "not_incline"
@@ -168,62 +163,45 @@ def build_detection(ctx: Context, pl: InclinePlane, taken: np.ndarray | None):
         l = _cross(up, g)
     G = np.array([g, l, up, n], dtype=np.float32) @ P3  # (4, M): s, q, h, n.p
     s_all, q_all, h_all = G[0], G[1], G[2]
-    d_all = G[3] - np.float32(dpl)
     seed = pl.inliers
     Gs = np.take(G, seed, axis=1)
     (s0, q0), (s1, q1) = Gs[:2].min(axis=1).tolist(), Gs[:2].max(axis=1).tolist()
     n_g = float(n @ g)  # = -sin(tilt)
     thr = ctx.thr
-    absd = np.abs(d_all)
     S, F = p.landing_search_m, p.landing_flush_m
-    inq = (q_all >= np.float32(q0)) & (q_all <= np.float32(q1))
     # a flush landing meets the plane within ~F (+ the normals' blur) of the inliers' ends
     tan_t = math.tan(pl.tilt)
     tol = 0.02 + (F + 0.15) * tan_t
     h_at = lambda s_: (dpl - n_g * s_) / n_up  # noqa: E731  (plane height along g)
-    h_low = _landing(ctx, inq & (s_all < np.float32(s0)) & (s_all >= np.float32(s0 - S)), s_all, h_all, d_all, 1.0,
-                     h_at(s0), tol, tan_t, n)
-    h_up = _landing(ctx, inq & (s_all > np.float32(s1)) & (s_all <= np.float32(s1 + S)), s_all, h_all, d_all, -1.0,
-                    h_at(s1), tol, tan_t, n)
+    f32 = np.float32
+    # one pass: the distance to the plane, the inliers' lateral extent and each end's landing band
+    d_all, inq, sel_lo, sel_hi = kernels.plan_bands(
+        G, f32(dpl), f32(q0), f32(q1), f32(s0 - S), f32(s0), f32(s1), f32(s1 + S), ctx.cand,
+        f32(h_at(s0)), f32(h_at(s1)), f32(tol))
+    h_low = _landing(ctx, sel_lo, s_all, h_all, d_all, 1.0, tan_t, n)
+    h_up = _landing(ctx, sel_hi, s_all, h_all, d_all, -1.0, tan_t, n)
     # Assignment: near the plane, closer to it than to a landing, connected to the inliers;
     # beyond an end without a landing found, points with a level normal are not the ramp's (they
     # would spill onto an unseen landing, which is within the threshold of the plane near it).
-    A = prep.valid & (absd < thr)
-    if h_low is None:
-        A &= ~(ctx.level & (s_all < np.float32(s0)))
-    if h_up is None:
-        A &= ~(ctx.level & (s_all > np.float32(s1)))
-    if taken is not None:
-        A &= ~taken
-    if h_low is not None:
-        A &= absd < np.abs(h_all - np.float32(h_low))
-    if h_up is not None:
-        A &= absd < np.abs(h_all - np.float32(h_up))
-    lab, nl = prep.components(A)
-    cnt = np.bincount(lab[seed], minlength=nl + 1)
-    cnt[0] = 0
-    keep = np.nonzero(cnt >= max(3, 0.05 * len(seed)))[0]
-    if len(keep) == 0:
+    A = np.empty(len(d_all), np.uint8)
+    kernels.assign_mask(G, d_all, thr, prep.valid, ctx.level, taken if taken is not None else prep.valid,
+                        taken is not None, h_low is not None, f32(s0), f32(h_low if h_low is not None else 0.0),
+                        h_up is not None, f32(s1), f32(h_up if h_up is not None else 0.0), A)
+    lab, nl = prep.components(A.view(bool))
+    # the components holding >= 5 % of the seeds (at least 3): their cells and grid spans
+    nkeep, R, row_span, col_span = kernels.ramp_cells(lab, seed, nl, max(3, 0.05 * len(seed)),
+                                                      prep.shape[1] if prep.shape is not None else 1)
+    if nkeep == 0:
         return None, seed, seed[:0], "too_small"
-    R = np.nonzero(lab == keep[0])[0] if len(keep) == 1 else np.nonzero(np.isin(lab, keep))[0]
     if len(R) < max(p.min_inliers, p.min_ramp_points, 3):
         return None, seed, seed[:0], "too_small"
     if prep.shape is not None and p.min_ramp_points > p.min_inliers:
-        rr_, cc_ = np.divmod(R, prep.shape[1])
-        if rr_.max() - rr_.min() < 3 or cc_.max() - cc_.min() < 3:
+        if row_span < 3 or col_span < 3:
             return None, seed, seed[:0], "too_small"
     # The ramp's points; "rel" = away from the landings (where the ramp is told apart reliably).
     XR = np.take(P3, R, axis=1)
-    GR = np.take(G, R, axis=1)
-    sR, qR, hR = GR[0], GR[1], GR[2]
-    rel = np.ones(len(R), bool)
-    thrR = thr[R]
-    if h_low is not None:
-        rel &= hR - np.float32(h_low) > 2 * thrR
-    if h_up is not None:
-        rel &= np.float32(h_up) - hR > 2 * thrR
-    if np.count_nonzero(rel) < max(20, 0.3 * len(R)):
-        rel[:] = True
+    sR, qR, hR, thrR, rel = kernels.ramp_points(R, G, thr, h_low is not None, f32(h_low or 0.0), h_up is not None,
+                                                f32(h_up or 0.0), max(20, 0.3 * len(R)))
     # Flush transitions (line 9): the ramp's points reach the level's crossing with the plane;
     # a landing a step above or below the ramp's end is not flush.
     trim = EXTENT_TRIM
@@ -243,10 +221,8 @@ def build_detection(ctx: Context, pl: InclinePlane, taken: np.ndarray | None):
         inR = np.zeros(len(prep.valid), bool)
         inR[R] = True
         for flush, lo_, hi_ in ((low_flush, sR_lo - S, sR_lo - 0.05), (up_flush, sR_hi + 0.05, sR_hi + S)):
-            if not flush:
-                beyond = inq & prep.valid & ~inR & (s_all >= np.float32(lo_)) & (s_all <= np.float32(hi_))
-                if np.count_nonzero(beyond) >= 12:
-                    return None, R, R[:0], "blocked_end"
+            if not flush and kernels.count_beyond(s_all, inq, prep.valid, inR, f32(lo_), f32(hi_)) >= 12:
+                return None, R, R[:0], "blocked_end"
     # An end without a flush landing in the band beyond the inliers may still run onto one inside
     # the ramp's own points: a level surface is within the distance threshold of the plane for
     # thr / tan(tilt) past the crease (0.3-0.5 m at 4 m range), so those points joined the ramp.
@@ -264,7 +240,7 @@ def build_detection(ctx: Context, pl: InclinePlane, taken: np.ndarray | None):
     Rrel = R[rel]
     hl, hu = (h_low if h_low is not None else None), (h_up if h_up is not None else None)
     ext = _side_extremes(ctx, sR[rel], qR[rel], Rrel, g, l, n, dpl, hl, hu)
-    skew = _skew(ext) if ext is not None else 0.0
+    skew = ext[6] if ext is not None else 0.0  # the sides' Theil-Sen skew (kernels.theil_sen_skew)
     if abs(skew) < SKEW_SNAP_RAD or abs(skew) > MAX_SKEW_RAD:
         skew = 0.0
     cs, sn = math.cos(skew), math.sin(skew)
@@ -274,7 +250,7 @@ def build_detection(ctx: Context, pl: InclinePlane, taken: np.ndarray | None):
         # side positions in the rotated frame: median of the usable extremes
         q1s = [-sn * s_ + cs * q_ for s_, q_, ok in zip(*ext[:3]) if ok] or \
               [-sn * s_ + cs * q_ for s_, q_ in zip(*ext[:2])]
-        q2s = [-sn * s_ + cs * q_ for s_, q_, ok in zip(*ext[3:]) if ok] or \
+        q2s = [-sn * s_ + cs * q_ for s_, q_, ok in zip(*ext[3:6]) if ok] or \
               [-sn * s_ + cs * q_ for s_, q_ in zip(*ext[3:5])]
         q_min, q_max = _pymed(q1s), _pymed(q2s)
     else:
@@ -353,22 +329,37 @@ def _side_extremes(ctx: Context, s, q, idx, g, l, n, dpl, h_low, h_up):
     lo, hi = float(s.min()), float(s.max())
     nb = int(min(MAX_BINS, max(3, (hi - lo) / BIN_M)))
     span = max(hi - lo, 1e-9)
-    bi = np.minimum(((s - lo) * np.float32(nb / span)).astype(np.int64), nb - 1)
     qlo = float(q.min())
     qspan = float(q.max()) - qlo + 1.0
-    order = np.argsort(bi * qspan + (q - np.float32(qlo)))
-    starts = np.searchsorted(bi[order], np.arange(nb + 1))
-    okb = (starts[1:] - starts[:-1]) >= 3
-    if okb.sum() < 1:
+    # each bin's extremes in one pass; where a bin's extreme key is shared, argsort's order
+    # decides, as before
+    first, last, unique = kernels.side_bins(s, q, nb, np.float32(nb / span), qspan, np.float32(qlo))
+    if not unique:
+        bi = np.minimum(((s - lo) * np.float32(nb / span)).astype(np.int64), nb - 1)
+        order = np.argsort(bi * qspan + (q - np.float32(qlo)))
+        starts = np.searchsorted(bi[order], np.arange(nb + 1))
+        okb = (starts[1:] - starts[:-1]) >= 3
+        first = order[starts[:-1][okb]]
+        last = order[starts[1:][okb] - 1]
+    if len(first) < 1:
         return None
-    first = order[starts[:-1][okb]]
-    last = order[starts[1:][okb] - 1]
     cells = np.concatenate([idx[first], idx[last]])
     nk = len(first)
     s_ext = np.concatenate([s[first], s[last]]).astype(np.float64)
     q_ext = np.concatenate([q[first], q[last]]).astype(np.float64)
     prep = ctx.prep
-    if prep.has_pixels:
+    if prep.has_pixels and prep.src[0] == "depth":
+        # one pass over the pixels of a depth image (kernels.side_refine: the steps below, fused)
+        qc = 0.5 * (_med(q[first]) + _med(q[last]))
+        _, dimg, intr, bs = prep.src
+        sign = np.ones(2 * nk)
+        sign[:nk] = -1.0
+        kernels.side_refine(dimg, cells, prep.shape[1], bs, max(1, bs // 4), float(intr.cx), float(intr.cy),
+                            float(intr.fx), float(intr.fy), np.array([l, n, ctx.up, g]), float(dpl),
+                            ctx.thr[cells].astype(np.float64), sign, qc, h_low is not None,
+                            0.0 if h_low is None else float(h_low), h_up is not None,
+                            0.0 if h_up is None else float(h_up), s_ext, q_ext)
+    elif prep.has_pixels:
         qc = 0.5 * (_med(q[first]) + _med(q[last]))
         thr_c = ctx.thr[cells].astype(np.float64)[:, None]  # the cell's threshold for its pixels
         sign = np.ones((2 * nk, 1))
@@ -392,7 +383,8 @@ def _side_extremes(ctx: Context, s, q, idx, g, l, n, dpl, h_low, h_up):
     else:
         usable = np.ones(len(cells), bool)
     return (s_ext[:nk].tolist(), q_ext[:nk].tolist(), usable[:nk].tolist(),
-            s_ext[nk:].tolist(), q_ext[nk:].tolist(), usable[nk:].tolist())
+            s_ext[nk:].tolist(), q_ext[nk:].tolist(), usable[nk:].tolist(),
+            kernels.theil_sen_skew(s_ext, q_ext, usable, nk))
 
 
 def _skew(ext) -> float:
@@ -402,9 +394,10 @@ def _skew(ext) -> float:
     at least 0.4 m along s (less cannot tell a skew from a wrong extreme); one such side is enough
     (an oblique view often has only one side in the image: the other is cut by the field of
     view, whose extremes are unusable), 0 when neither qualifies. Pure Python: a dozen points a
-    side."""
+    side. The detector runs the same steps in :func:`perception.ramp.kernels.theil_sen_skew`
+    (``_side_extremes``' last element); this is their reference (tests/unit/test_ramp_kernels.py)."""
     slopes = []
-    for s_, q_, ok in (ext[:3], ext[3:]):
+    for s_, q_, ok in (ext[:3], ext[3:6]):
         pts = [(a, b) for a, b, k in zip(s_, q_, ok) if k]
         if len(pts) < 4 or max(a for a, _ in pts) - min(a for a, _ in pts) < 0.4:
             continue

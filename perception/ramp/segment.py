@@ -19,11 +19,18 @@ from scipy.sparse.csgraph import connected_components
 
 from dataclasses import replace
 
+from perception.ramp import kernels
 from perception.ramp.incline import height_fit
 from perception.ramp.params import RampParams
 from perception.ramp.preprocess import Prepared
 
 _K3 = np.ones((3, 3), np.uint8)
+
+
+def _cross(a, b) -> np.ndarray:
+    """np.cross of two 3-vectors (the same products and differences) without its ~20 us of
+    axis handling."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 #: A floor reference closer to the prior than this is not applied: the two agree within the fit's
 #: own precision (on the synthetic frames of tests/unit/test_ramp_level.py the fit lies 0.002-0.004
 #: deg from the true up, a bias of the block means), and every threshold it serves is >= 1 deg; so
@@ -53,25 +60,25 @@ def level_reference(prep: Prepared, params: RampParams) -> Prepared:
     if np.count_nonzero(cand) < need:
         return prep
     lab, n = prep.components(cand)
-    cnt = np.bincount(lab[cand], minlength=n + 1)
-    cnt[0] = 0
-    k = int(np.argmax(cnt))
-    if cnt[k] < need:
+    size, sel = kernels.largest_component(lab, cand, n)
+    if size < need:
         return prep
-    sel = np.nonzero(lab == k)[0]
     u0 = prep.up.astype(np.float64)
-    g = np.cross(u0, [1.0, 0.0, 0.0] if abs(u0[0]) < 0.9 else [0.0, 1.0, 0.0])
-    g /= np.linalg.norm(g)
-    l = np.cross(u0, g)
+    g = _cross(u0, [1.0, 0.0, 0.0] if abs(u0[0]) < 0.9 else [0.0, 1.0, 0.0])
+    g /= math.sqrt(float(g @ g))  # = np.linalg.norm (x.dot(x), then sqrt)
+    l = _cross(u0, g)
     X = np.take(prep.P3, sel, axis=1).astype(np.float64)
     r = prep.rng[sel].astype(np.float64)
     thr = params.dist_thr_m + params.dist_thr_r2 * r * r
     wt = 1.0 / thr**2
-    nf, d = height_fit(X, g, l, u0, wt / wt.mean())
+    nf, d = height_fit(X, g, l, u0, wt / (kernels.np_sum(wt) / len(wt)))  # (np_sum: wt.sum(), bit for bit)
     keep = np.abs(nf @ X - d) < 2.5 * thr
-    if np.count_nonzero(keep) < need:
+    n_keep = np.count_nonzero(keep)
+    if n_keep < need:
         return prep
-    nf, d = height_fit(X[:, keep], g, l, u0, wt[keep] / wt[keep].mean())
+    if n_keep < len(keep):  # (keeping every point, the refit is the same fit: skipped)
+        wk = wt[keep]
+        nf, d = height_fit(X[:, keep], g, l, u0, wk / (kernels.np_sum(wk) / len(wk)))
     if not LEVEL_MIN_CORRECTION_RAD <= math.acos(min(1.0, float(nf @ u0))) <= params.level_max_correction_rad:
         return prep
     N3 = prep.N3
