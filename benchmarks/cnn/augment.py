@@ -91,3 +91,36 @@ def augment_batch(images: np.ndarray, boxes: list[np.ndarray], g: np.random.Gene
         out[i] = photometric(np.ascontiguousarray(im), g) if photometric_on else im
         out_boxes.append(b)
     return out, out_boxes
+
+
+def zoom_crop(images: np.ndarray, boxes: list[np.ndarray], ignore: list[np.ndarray], g: np.random.Generator,
+              p: float, max_zoom: float = 1.5) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray]]:
+    """Scale augmentation: with probability ``p`` per image, a random window of 1 / s of the
+    frame (s uniform in [1, max_zoom]) is cut and enlarged back to the frame size (bilinear).
+
+    Boxes are mapped and clipped to the frame; a box that keeps less than half its area is
+    flagged ignored (neither object nor background in the targets). The network then sees
+    objects up to ``max_zoom`` x larger and more often cut by the border than in the renders.
+    No draw at all when ``p`` is 0 (training without it is unchanged). Returns new arrays."""
+    if p <= 0.0:
+        return images, boxes, ignore
+    B, H, W = images.shape[:3]
+    out = images.copy()
+    nb, ni = [], []
+    for i in range(B):
+        b, ig = boxes[i], np.asarray(ignore[i], bool)
+        if g.uniform() >= p:
+            nb.append(b)
+            ni.append(ig)
+            continue
+        s = float(g.uniform(1.0, max_zoom))
+        ox, oy = float(g.uniform(0.0, W - W / s)), float(g.uniform(0.0, H - H / s))
+        M = np.array([[s, 0.0, -ox * s], [0.0, s, -oy * s]])
+        out[i] = cv2.warpAffine(images[i], M, (W, H), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+        m = (b - np.array([ox, oy, ox, oy], np.float32)) * np.float32(s)
+        c = np.clip(m, 0.0, np.array([W, H, W, H], np.float32))
+        a0 = np.maximum(m[:, 2] - m[:, 0], 0) * np.maximum(m[:, 3] - m[:, 1], 0)
+        a1 = np.maximum(c[:, 2] - c[:, 0], 0) * np.maximum(c[:, 3] - c[:, 1], 0)
+        nb.append(c.astype(np.float32))
+        ni.append(ig | (a1 < 0.5 * np.maximum(a0, 1e-6)))
+    return out, nb, ni

@@ -148,19 +148,20 @@ def _group(labels: list[dict], n: int) -> tuple[list[np.ndarray], list[np.ndarra
 def train(images: np.ndarray, labels: list[dict], out_dir: Path, seed: int = 0, epochs: int = 20, batch: int = 32,
           lr: float = 3e-3, threads: int = 2, width: int = 16, n_classes: int = 6, resume: bool = False,
           progress: bool = True, max_minutes: float | None = None, init: Path | None = None, arch: int = 2,
-          input_gain: bool = True, photometric: bool = True) -> dict:
+          input_gain: bool = True, photometric: bool = True, zoom: float = 0.0) -> dict:
     """Train a :class:`perception.cnn.model.GridDetector`; checkpoint every epoch to ``out_dir/ckpt.pt``.
 
     ``init``: a state dict to start from instead of fresh weights (a second training stage).
     ``arch``: network version (:class:`perception.cnn.model.GridDetector`); ``input_gain``: the
     run-time input auto-gain (:func:`perception.cnn.infer.to_input`) applied to the batches too;
-    ``photometric``: the camera-chain augmentation of :mod:`benchmarks.cnn.augment`.
+    ``photometric``: the camera-chain augmentation of :mod:`benchmarks.cnn.augment`;
+    ``zoom``: probability of the scale augmentation (:func:`benchmarks.cnn.augment.zoom_crop`).
 
     Returns the history (per-epoch losses, wall and CPU time) and writes ``out_dir/detector.pt``.
     """
     import torch
 
-    from benchmarks.cnn.augment import augment_batch
+    from benchmarks.cnn.augment import augment_batch, zoom_crop
     from perception.cnn.infer import to_input
     from perception.cnn.model import GridDetector
 
@@ -180,6 +181,9 @@ def train(images: np.ndarray, labels: list[dict], out_dir: Path, seed: int = 0, 
             raise ValueError(f"init {init}: state dict does not fit arch {arch} "
                              f"(missing {res.missing_keys[:4]}, unexpected {res.unexpected_keys[:4]})")
         init_missing = list(res.missing_keys)
+    # channels-last (NHWC) tensors: oneDNN's convolutions are ~15-20% faster in training on this
+    # CPU (fwd + bwd of a batch of 32: 256-286 vs 321-336 ms measured, 1 thread); same network.
+    net = net.to(memory_format=torch.channels_last)
     opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=5e-4)
     n = images.shape[0]
     steps = epochs * math.ceil(n / batch)
@@ -212,9 +216,10 @@ def train(images: np.ndarray, labels: list[dict], out_dir: Path, seed: int = 0, 
         t_ep, c_ep = time.perf_counter(), time.process_time()
         for s in range(0, n, batch):
             ids = order[s:s + batch]
-            xb, bb = augment_batch(images[ids], [boxes[i] for i in ids], g, photometric)
-            x = torch.from_numpy(to_input(xb, input_gain))
-            obj_t, cls_t, _, gbox_t, w_t = build_targets(bb, [classes[i] for i in ids], grid, [ignore[i] for i in ids])
+            xz, bz, iz = zoom_crop(images[ids], [boxes[i] for i in ids], [ignore[i] for i in ids], g, zoom)
+            xb, bb = augment_batch(xz, bz, g, photometric)
+            x = torch.from_numpy(to_input(xb, input_gain)).contiguous(memory_format=torch.channels_last)
+            obj_t, cls_t, _, gbox_t, w_t = build_targets(bb, [classes[i] for i in ids], grid, iz)
             out = net(x)
             loss, parts = detection_loss(out, torch.from_numpy(obj_t), torch.from_numpy(cls_t), torch.from_numpy(gbox_t),
                                          torch.from_numpy(w_t))
@@ -241,7 +246,7 @@ def train(images: np.ndarray, labels: list[dict], out_dir: Path, seed: int = 0, 
             break
     if bar is not None:
         bar.close()
-    torch.save(net.state_dict(), out_dir / "detector.pt")
+    torch.save({k: v.contiguous() for k, v in net.state_dict().items()}, out_dir / "detector.pt")
     return {"history": history, "epochs_done": len(history), "params": int(sum(p.numel() for p in net.parameters())),
             "init_missing_keys": init_missing}
 

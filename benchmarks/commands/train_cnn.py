@@ -36,6 +36,8 @@ def register(sub) -> None:
     p.add_argument("--workers", type=int, default=2, help="render processes for the data (the data do not depend on it)")
     p.add_argument("--arch", type=int, default=2, choices=(1, 2), help="network version (perception.cnn.model)")
     p.add_argument("--no-photometric", action="store_true", help="train without the camera-chain augmentation")
+    p.add_argument("--zoom", type=float, default=0.0, help="probability of the scale augmentation per image "
+                   "(a window of 1/1-1/1.5 of the frame enlarged to it; default 0 = off)")
     p.add_argument("--max-minutes", type=float, default=None, help="stop after the epoch that passes this wall time")
     p.add_argument("--resume", action="store_true", help="continue from OUT/ckpt.pt")
     p.add_argument("--init", default=None, help="start from this state dict (a second stage); its manifest's "
@@ -82,7 +84,7 @@ def run(args) -> int:
     res = train(tr_x, tr_y, out, seed=args.seed, epochs=args.epochs, batch=args.batch, lr=args.lr, threads=args.threads,
                 n_classes=len(CLASSES), resume=args.resume, progress=prog, max_minutes=args.max_minutes,
                 init=Path(args.init) if args.init else None, arch=args.arch, input_gain=args.arch >= 2,
-                photometric=not args.no_photometric)
+                photometric=not args.no_photometric, zoom=args.zoom)
     t_train = time.perf_counter() - t1
     diff = export_onnx(out / "detector.pt", out / "detector.onnx", len(CLASSES), 16, (WIDTH, HEIGHT), args.arch)
     manifest = {
@@ -93,7 +95,7 @@ def run(args) -> int:
                  "train_objects": len(tr_y), "val_objects": len(va_y),
                  "splits": "core.seeding.rng(seed, 'cnn', split, index); test split = held-out sizes, hues, texture"},
         "training": {"seed": args.seed, "epochs": args.epochs, "epochs_done": res["epochs_done"], "batch": args.batch,
-                     "lr": args.lr, "threads": args.threads, "photometric": not args.no_photometric,
+                     "lr": args.lr, "threads": args.threads, "photometric": not args.no_photometric, "zoom": args.zoom,
                      "min_train_px": MIN_TRAIN_PX, "history": res["history"], "wall_s": t_train,
                      "data_wall_s": t_data},
         "commit": git_commit(), "onnx_max_abs_diff": diff,

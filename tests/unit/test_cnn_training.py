@@ -52,3 +52,23 @@ def test_onnx_export_matches_torch(tmp_path):
     torch.manual_seed(0)
     torch.save(GridDetector().state_dict(), tmp_path / "d.pt")
     assert export_onnx(tmp_path / "d.pt", tmp_path / "d.onnx") < 1e-4
+
+
+def test_zoom_crop_maps_boxes_onto_the_pixels():
+    from benchmarks.cnn.augment import zoom_crop
+
+    img = np.zeros((3, 120, 160, 3), np.uint8)
+    img[:, 50:70, 60:100] = 255
+    boxes = [np.array([[60, 50, 100, 70], [0, 0, 4, 4]], np.float32) for _ in range(3)]
+    ign = [np.zeros(2, bool) for _ in range(3)]
+    same = zoom_crop(img, boxes, ign, np.random.default_rng(0), 0.0)
+    assert same[0] is img
+    out, nb, ni = zoom_crop(img, boxes, ign, np.random.default_rng(1), 1.0)
+    for i in range(3):
+        ys, xs = np.nonzero(out[i, :, :, 0] > 127)
+        x0, y0, x1, y1 = nb[i][0]
+        assert abs(xs.min() - x0) <= 1.5 and abs(xs.max() + 1 - x1) <= 1.5
+        assert abs(ys.min() - y0) <= 1.5 and abs(ys.max() + 1 - y1) <= 1.5
+        assert (x1 - x0) > 40 - 1e-3  # enlarged, never shrunk
+    # the corner box leaves (or mostly leaves) the window in at least one draw: flagged ignored
+    assert any(n[1] for n in ni) and not any(n[0] for n in ni)
