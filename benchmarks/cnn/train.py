@@ -228,7 +228,7 @@ def train(images: np.ndarray, labels: list[dict], out_dir: Path, seed: int = 0, 
             torch.nn.utils.clip_grad_norm_(net.parameters(), 10.0)
             opt.step()
             sched.step()
-            sums["loss"] += float(loss)
+            sums["loss"] += float(loss.detach())
             for k, v in parts.items():
                 sums[k] += v
             nb += 1

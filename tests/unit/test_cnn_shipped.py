@@ -26,6 +26,19 @@ def test_manifest_records_how_the_weights_were_made(manifest):
     assert sum(f.stat().st_size for f in MODEL_DIR.iterdir()) < 5e6
 
 
+def _chain_cpu_s(stage: dict | None) -> float:
+    """Training CPU seconds of a manifest's stage and every stage before it."""
+    if not stage or not stage.get("training"):
+        return 0.0
+    return sum(h["cpu_s"] for h in stage["training"]["history"]) + _chain_cpu_s(stage.get("previous_stage"))
+
+
+def test_training_budget_of_the_shipped_chain(manifest):
+    # issue 13: under 20 minutes of training on this 2-core machine, every stage counted
+    cpu = _chain_cpu_s(manifest)
+    assert 0.0 < cpu < 1200.0, f"shipped weights took {cpu:.0f} s of training CPU in all stages"
+
+
 @pytest.fixture(scope="module")
 def fixed_set():
     """The small fixed test set (benchmarks.cnn.evaluate.FIXED_TEST), rendered afresh once."""
@@ -48,7 +61,7 @@ def test_shipped_weights_reach_the_shipped_metrics(manifest, fixed_set):
     assert got["mAP50"] >= want["mAP50"] - 0.01
     assert got["accuracy"] >= want["accuracy"] - 0.01
     # The check can fail: the same weights keeping only near-certain boxes fall below the
-    # shipped figures (v7: mAP@0.5 0.64, accuracy 0.68 on these 84 objects).
+    # shipped figures (v8: mAP@0.5 0.65, accuracy 0.69 on these 84 objects).
     det.params = replace(det.params, score_threshold=0.95)
     weak = evaluate_set(det, *fixed_set, det.classes)
     assert weak["mAP50"] < want["mAP50"] - 0.01 and weak["accuracy"] < want["accuracy"] - 0.01
