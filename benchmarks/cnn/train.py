@@ -181,8 +181,8 @@ def train(images: np.ndarray, labels: list[dict], out_dir: Path, seed: int = 0, 
             raise ValueError(f"init {init}: state dict does not fit arch {arch} "
                              f"(missing {res.missing_keys[:4]}, unexpected {res.unexpected_keys[:4]})")
         init_missing = list(res.missing_keys)
-    # channels-last (NHWC) tensors: oneDNN's convolutions are ~15-20% faster in training on this
-    # CPU (fwd + bwd of a batch of 32: 256-286 vs 321-336 ms measured, 1 thread); same network.
+    # channels-last (NHWC) tensors: oneDNN's convolutions take 11-24% less CPU in training on this
+    # CPU (fwd + bwd of a batch of 32: 256-286 vs 321-336 ms in two runs, 1 thread); same network.
     net = net.to(memory_format=torch.channels_last)
     opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=5e-4)
     n = images.shape[0]

@@ -63,6 +63,8 @@ def run(args) -> int:
     for name in ("train", "val", "epochs", "batch", "threads"):
         if getattr(args, name) < 1:
             raise WheelsimError(f"--{name}: expected a positive integer, got {getattr(args, name)}")
+    if not 0.0 <= args.zoom <= 1.0:
+        raise WheelsimError(f"--zoom: expected a probability in [0, 1], got {args.zoom}")
     os.environ.setdefault("MUJOCO_GL", "egl")
     import numpy as np
 
