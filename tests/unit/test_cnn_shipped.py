@@ -61,7 +61,7 @@ def test_shipped_weights_reach_the_shipped_metrics(manifest, fixed_set):
     assert got["mAP50"] >= want["mAP50"] - 0.01
     assert got["accuracy"] >= want["accuracy"] - 0.01
     # The check can fail: the same weights keeping only near-certain boxes fall below the
-    # shipped figures (v8: mAP@0.5 0.65, accuracy 0.69 on these 84 objects).
+    # shipped figures (v9: mAP@0.5 0.64, accuracy 0.68 on these 84 objects).
     det.params = replace(det.params, score_threshold=0.95)
     weak = evaluate_set(det, *fixed_set, det.classes)
     assert weak["mAP50"] < want["mAP50"] - 0.01 and weak["accuracy"] < want["accuracy"] - 0.01
