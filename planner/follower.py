@@ -76,6 +76,12 @@ class FollowerParams:
             person or robot standing beside the route may start to move where no sensor looks:
             the cameras and the laser look forward only) the translation speed is capped at
             ``near_blob_speed``.
+        look_m, look_half_fov_rad, look_dwell_s, look_max_s: the look-before-passing turn (see
+            the module docstring): an unseen held mover within ``look_m`` (gap to the footprint)
+            and more than ``look_half_fov_rad`` off the heading (the depth camera's half field of
+            view is 28.9 deg: fovy 45 deg at 4:3; 20 deg keeps a person's width inside it) is
+            turned to until it was in view ``look_dwell_s`` (several depth frames at 10 Hz),
+            at most ``look_max_s``.
     """
 
     lookahead_m: float = 0.6
@@ -108,6 +114,10 @@ class FollowerParams:
     idle_s: float = 1.5
     near_blob_m: float = 1.0
     near_blob_speed: float = 0.4
+    look_m: float = 2.5
+    look_half_fov_rad: float = 0.35
+    look_dwell_s: float = 0.6
+    look_max_s: float = 4.0
 
 
 @dataclass(frozen=True)
@@ -156,6 +166,10 @@ class PathFollower:
     _wait_max: float = math.nan
     _blocked_since: float = math.nan
     _idle_since: float = math.nan
+    _looked: set = field(default_factory=set)
+    _look_id: int | None = None
+    _look_t0: float = math.nan
+    _look_in_view: float = math.nan
 
     def _cmd(self, tw: BodyTwist, mode: str, **kw) -> Command:
         return Command(tw, inverse_kinematics(self.geometry, tw), mode, **kw)
@@ -244,6 +258,54 @@ class PathFollower:
                 best, best_gap = tw, g
         return best, best_gap
 
+    def _look(self, t: float, pose: np.ndarray, unseen, collides=None) -> Command | None:
+        """Turn towards an unseen held mover near the route before passing it (module docstring)."""
+        p = self.params
+        live = {int(i): (np.asarray(xy, dtype=np.float64), float(r)) for i, xy, r in unseen or ()}
+        if self._look_id is not None and self._look_id not in live:  # seen again or released
+            self._looked.add(self._look_id)
+            self._look_id = None
+        if self._look_id is None:
+            best = None
+            for i, (xy, r) in live.items():
+                if i in self._looked:
+                    continue
+                gap = float(self._gap_to(pose, xy, r))
+                d = xy - pose[:2]
+                bearing = _wrap(math.atan2(d[1], d[0]) - float(pose[2]))
+                if gap <= p.look_m and abs(bearing) > p.look_half_fov_rad and (best is None or gap < best[0]):
+                    best = (gap, i)
+            if best is None:
+                return None
+            self._look_id, self._look_t0, self._look_in_view = best[1], t, math.nan
+        xy, _ = live[self._look_id]
+        d = xy - pose[:2]
+        bearing = _wrap(math.atan2(d[1], d[0]) - float(pose[2]))
+        if abs(bearing) <= p.look_half_fov_rad:
+            if math.isnan(self._look_in_view):
+                self._look_in_view = t
+        else:
+            self._look_in_view = math.nan
+        if (not math.isnan(self._look_in_view) and t - self._look_in_view >= p.look_dwell_s) or t - self._look_t0 >= p.look_max_s:
+            self._looked.add(self._look_id)
+            self._look_id = None
+            return None
+        tw = BodyTwist(0.0, 0.0, float(np.clip(p.k_theta * bearing, -p.w_max, p.w_max)))
+        if collides is not None and collides(state_transition(pose, tw.as_array(), p.horizon_s)):
+            self._looked.add(self._look_id)  # no room to turn: the corners would swing into an obstacle
+            self._look_id = None
+            return None
+        return self._cmd(tw, "look")
+
+    def _gap_to(self, pose, xy, r) -> float:
+        p = self.params
+        d = np.asarray(xy, dtype=np.float64) - pose[:2]
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        xb, yb = c * d[0] + s * d[1], -s * d[0] + c * d[1]
+        dx = max(p.rear_x_m - xb, xb - p.front_x_m, 0.0)
+        dy = max(abs(yb) - p.half_width_m, 0.0)
+        return max(math.hypot(dx, dy) - r, 0.0)
+
     def _dynamic(self, t, pose, path, goal_xy, collides, movers) -> Command | None:
         """Yield / evade / resume decisions for tracked movers; None when they do not apply."""
         p = self.params
@@ -269,7 +331,8 @@ class PathFollower:
         return None
 
     def command(self, t: float, pose: np.ndarray, path: np.ndarray | None, goal_xy, obstacles=None,
-                collides=None, near_gap_m: float = math.inf, movers=None, blob_gap_m: float = math.inf) -> Command:
+                collides=None, near_gap_m: float = math.inf, movers=None, blob_gap_m: float = math.inf,
+                unseen=None) -> Command:
         """The twist for sim time ``t`` (s), estimated ``pose``, current ``path`` and laser obstacles.
 
         Args:
@@ -288,6 +351,8 @@ class PathFollower:
                 world frame at time ``t`` (:func:`planner.tracker.predicted_movers`), or None.
             blob_gap_m: gap (m) from the footprint to the nearest tracked small object, moving or
                 not (below ``near_blob_m`` the speed is capped at ``near_blob_speed``).
+            unseen: held movers nobody sees now ``[(id, xy (2,), radius m), ...]`` (world): the
+                look-before-passing turn (module docstring).
         """
         p = self.params
         dyn = self._dynamic(t, pose, path, goal_xy, collides, movers)
@@ -316,6 +381,9 @@ class PathFollower:
                     self._avoid_dir = 1.0 if self._avoid_dir <= 0 else -1.0
                 return self._cmd(BodyTwist(), "idle", replan=True)
             self._idle_since = math.nan
+            look = self._look(t, pose, unseen, collides)
+            if look is not None:
+                return look
             tw = self.track(pose, path, goal_xy, collides)
             if not np.any(tw.as_array()) and np.any(self.track(pose, path, goal_xy).as_array()):
                 if math.isnan(self._blocked_since):

@@ -24,6 +24,7 @@ import time
 
 import numpy as np
 
+from benchmarks.course.response import ResponseLog
 from core.frame import Frame
 from core.robot import WHEELCHAIR_DIMS
 from core.seeding import seed_sequence
@@ -230,9 +231,12 @@ def run_course_episode(course: Course, run_seed: int, trial: int, *, config: Env
 
     Returns:
         A dict: course, trial, seed, success, end, course_time_s, collisions, min_clearance_m,
-        path_length_m, shortest_m, spl, stops, response_s (mean sim delay from entering 360 mm
-        to the first stop command, NaN when no event), response_compute_ms (perception+decision
-        wall time of those frames), response_total_ms, proc_ms_mean / proc_ms_p95 (perception per
+        path_length_m, shortest_m, spl, stops, the response columns of
+        :class:`benchmarks.course.response.ResponseLog` (response_s / _compute_ms / _total_ms /
+        n_response_events: the obstacle entering 360 mm -> the first avoidance command;
+        n_entries_unanswered; detect_cmd_sim_ms / _compute_ms / _total_ms / n_detect_events:
+        triggering sensor frame -> every avoidance command; detect_front_m_median,
+        detect_clear_m_median), proc_ms_mean / proc_ms_p95 (perception per
         laser frame), ramp_ms_mean (ramp detector per depth frame), plan_ms_mean/max, replans,
         sim_s, wall_s, realtime_factor, stair_steps_climbed / stair_steps_total.
     """
@@ -255,7 +259,7 @@ def run_course_episode(course: Course, run_seed: int, trial: int, *, config: Env
     inflated_version = -1
     last_laser_t, last_depth_t = -1.0, -1.0
     proc, ramp_ms, plan_ms = [], [], []
-    pending_entry, responses, compute_ms = None, [], []
+    resp = ResponseLog(range_m=fp.stop_distance_m)
     min_clear, path_len, stops = math.inf, 0.0, 0
     prev_xy = env.true_pose()[:2]
     traj = []
@@ -347,29 +351,26 @@ def run_course_episode(course: Course, run_seed: int, trial: int, *, config: Env
         t_truth = time.perf_counter()  # truth scoring is not part of the decision latency
         clear, front, near_i = truth_gaps(env, t, fp.corridor_half_m)
         min_clear = min(min_clear, clear)
-        if front <= fp.stop_distance_m and pending_entry is None and pf.mode == "follow":
-            pending_entry = t  # the obstacle entered the 360 mm range at (or before) this observation
+        resp.observe(t, front, pf.mode == "follow")  # the obstacle entered the 360 mm range at (or before) now
         t_dec += time.perf_counter() - t_truth
         mode_before = pf.mode
         live = [tr for tr in tracker.tracks if tr.held or t - tr.t_last <= tracker.params.coast_s]
         blob_gap = (float(clearance_to_rect(pose, fp.front_x_m, fp.rear_x_m, fp.half_width_m,
                                             np.array([tr.predict(t) if tr.dynamic else tr.xy for tr in live]),
                                             np.array([tr.radius_m for tr in live])).min()) if live else math.inf)
+        unseen = [(tr.id, tr.xy, tr.radius_m + tracker.params.unseen_pad_m) for tr in tracker.held_tracks()]
         cmd = pf.command(t, pose, path, goal, obstacles, collides, near_gap_m=near_gap, movers=movers,
-                         blob_gap_m=blob_gap)
+                         blob_gap_m=blob_gap, unseen=unseen)
         if mode_before == "wait" and pf.mode == "avoid":  # waited long enough: plan around these movers
             no_exempt |= {tr.id for tr, m in zip(dyn, movers) if np.linalg.norm(m[0] - pose[:2]) < 2.0}
         if cmd.replan:
             plan = None
         decision_ms = 1e3 * (time.perf_counter() - t_dec)
-        if cmd.avoidance_started:
-            stops += 1
-            if pending_entry is not None:
-                responses.append(t - pending_entry)
-                compute_ms.append(decision_ms)
-            pending_entry = None
-        if front > fp.stop_distance_m + 0.1:
-            pending_entry = None
+        stops += int(cmd.avoidance_started)
+        # the sensor frame the triggering decision used: laser stop rule -> laser, movers -> depth
+        frame_t = (last_laser_t if cmd.mode in ("stop", "wait") and pf._watch_src == "laser" else
+                   last_depth_t if cmd.mode in ("yield", "evade") else max(last_laser_t, last_depth_t))
+        resp.command(t, cmd.avoidance_started, decision_ms, frame_t, front, clear)
         if record_trajectory:
             tp = env.true_pose()
             traj.append((t, float(tp[0]), float(tp[1]), float(tp[2]), cmd.mode, clear,
@@ -398,10 +399,7 @@ def run_course_episode(course: Course, run_seed: int, trial: int, *, config: Env
            "collision_with": env.collision_with, "collision_kind": collision_kind(course, env.collision_with),
            "min_clearance_m": min_clear,
            "path_length_m": path_len, "shortest_m": shortest, "spl": spl, "stops": stops,
-           "response_s": float(np.mean(responses)) if responses else math.nan,
-           "response_compute_ms": float(np.mean(compute_ms)) if compute_ms else math.nan,
-           "response_total_ms": (1e3 * float(np.mean(responses)) + float(np.mean(compute_ms))) if responses else math.nan,
-           "n_response_events": len(responses),
+           **resp.row(),
            "proc_ms_mean": float(np.mean(proc)) if proc else math.nan,
            "proc_ms_p95": float(np.percentile(proc, 95)) if proc else math.nan,
            "ramp_ms_mean": float(np.mean(ramp_ms)) if ramp_ms else math.nan,

@@ -46,7 +46,8 @@ def course_tasks(course_id: str, trials: int, sweep: int) -> tuple[CourseTask, .
 
 #: Columns of the episode row that are wall-clock measurements (differ between runs of the same code).
 TIMING_COLUMNS = ("wall_s", "env_wall_s", "realtime_factor", "proc_ms_mean", "proc_ms_p95", "ramp_ms_mean",
-                  "plan_ms_mean", "plan_ms_max", "response_compute_ms", "response_total_ms")
+                  "plan_ms_mean", "plan_ms_max", "response_compute_ms", "response_total_ms",
+                  "detect_cmd_compute_ms", "detect_cmd_total_ms")
 
 
 @dataclass(frozen=True)

@@ -117,3 +117,20 @@ def test_slows_down_beside_a_tracked_object():
     near = PathFollower().command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), blob_gap_m=0.5 * p.near_blob_m)
     assert far.twist.vx == pytest.approx(p.v_max)
     assert np.hypot(near.twist.vx, near.twist.vy) == pytest.approx(p.near_blob_speed)
+
+
+def test_look_turns_to_an_unseen_held_mover_beside_the_route_once():
+    p = FollowerParams()
+    pf = PathFollower()
+    right = [(7, np.array([1.0, -1.2]), 0.3)]  # beside the route, ~50 deg right of the heading, out of view
+    cmd = pf.command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), unseen=right)
+    assert cmd.mode == "look" and cmd.twist.vx == 0.0 and cmd.twist.vy == 0.0 and cmd.twist.wz < 0
+    # once it is in view for look_dwell_s, the chair follows again and does not look at it again
+    in_view = np.array([0.0, 0.0, -0.87])
+    assert pf.command(0.1, in_view, PATH, (5.0, 0.0), (), unseen=right).mode == "look"
+    assert pf.command(0.1 + p.look_dwell_s, in_view, PATH, (5.0, 0.0), (), unseen=right).mode == "follow"
+    assert pf.command(1.0, np.zeros(3), PATH, (5.0, 0.0), (), unseen=right).mode == "follow"
+    # far away or ahead in view: no look
+    far = [(8, np.array([1.0, -4.0]), 0.3)]
+    ahead = [(9, np.array([3.0, 0.2]), 0.3)]
+    assert PathFollower().command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), unseen=far + ahead).mode == "follow"
