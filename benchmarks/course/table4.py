@@ -44,6 +44,11 @@ def write_table4(df: pd.DataFrame, sweep: pd.DataFrame | None, out: Path, course
     trials = df[df["task_kind"] == "trial"]
     ok = trials[trials["success"].astype(bool)]
     resp = trials["response_total_ms"].dropna()
+    det = trials["detect_cmd_total_ms"].dropna() if "detect_cmd_total_ms" in trials else pd.Series([], dtype=float)
+
+    def _sum(col):
+        return int(trials[col].sum()) if col in trials else 0
+
     lines = [f"# Table 4 (seed paper 001) by simulation: course `{course_id}`", "",
              f"{len(trials)} trials; commit {meta['commit']}; {meta['machine']}; load average at the end {meta['load']}.",
              "", "| metric | paper | wheelsim |", "|---|---|---|",
@@ -51,7 +56,13 @@ def write_table4(df: pd.DataFrame, sweep: pd.DataFrame | None, out: Path, course
              f"{_fmt(ok['course_time_s'].mean() if len(ok) else math.nan)} ({len(ok)}/{len(trials)} reached the goal) |",
              f"| obstacle-avoidance response (ms): sim delay from the obstacle entering 360 mm to the first stop "
              f"command + compute latency of that decision | {PAPER['response_ms']:.0f} ms avg | "
-             f"{_fmt(resp.mean() if len(resp) else math.nan)} ({int(trials['n_response_events'].sum())} events) |",
+             f"{_fmt(resp.mean() if len(resp) else math.nan)} ({int(trials['n_response_events'].sum())} events; "
+             f"{_sum('n_entries_unanswered')} entries without an avoidance command) |",
+             f"| detection-to-command (ms): sim time from the sensor frame that triggered an avoidance (stop, wait, "
+             f"yield, evade) to the command + compute latency of that decision, every avoidance; the chair mostly "
+             f"reacts before the 360 mm entry | {PAPER['response_ms']:.0f} ms avg (response) | "
+             f"{_fmt(det.mean() if len(det) else math.nan)} ({_sum('n_detect_events')} events; true front gap at the "
+             f"command, median {_fmt(trials['detect_front_m_median'].median() if 'detect_front_m_median' in trials else math.nan, '{:.2f}')} m) |",
              f"| processing time per laser frame (ms): stripe + triangulation + obstacles, mean / p95 | "
              f"{PAPER['proc_ms']:.0f} ms | {_fmt(trials['proc_ms_mean'].mean())} / {_fmt(trials['proc_ms_p95'].mean())} |",
              f"| ramp detector per depth frame (ms, not in the paper) | - | {_fmt(trials['ramp_ms_mean'].mean())} |",
@@ -74,10 +85,12 @@ def write_table4(df: pd.DataFrame, sweep: pd.DataFrame | None, out: Path, course
                   f"{sm['collisions']} (with people {sm['collisions_people']}, goal 0; with the small robot "
                   f"{sm['collisions_robot']}; with static obstacles or stairs {sm['collisions_static']}); "
                   f"ends: {sm['ends']}; mean SPL {sm['spl_mean']:.3f}; response events {sm['response_events']}, "
-                  f"mean response {_fmt(sm['response_total_ms_mean'])} ms; real-time factor mean "
+                  f"mean response {_fmt(sm['response_total_ms_mean'])} ms; detection-to-command events "
+                  f"{sm['detect_events']}, mean {_fmt(sm['detect_cmd_total_ms_mean'])} ms; real-time factor mean "
                   f"{sm['realtime_factor_mean']:.3f}", ""]
     cols = ["trial", "end", "course_time_s", "collisions", "min_clearance_m", "path_length_m", "spl", "stops",
-            "response_total_ms", "proc_ms_mean", "ramp_ms_mean", "plan_ms_mean", "realtime_factor", "lighting"]
+            "response_total_ms", "detect_cmd_total_ms", "proc_ms_mean", "ramp_ms_mean", "plan_ms_mean", "realtime_factor", "lighting"]
+    cols = [c for c in cols if c in trials.columns]  # rows cached before a column existed lack it
     table = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for _, r in trials.iterrows():
         table.append("| " + " | ".join(_fmt(r[c], "{:.3g}") if isinstance(r[c], float) else str(r[c]) for c in cols) + " |")
@@ -85,7 +98,8 @@ def write_table4(df: pd.DataFrame, sweep: pd.DataFrame | None, out: Path, course
               "## Notes", "",
               "- Sim time is the course time; compute latencies are wall-clock on this machine (shared CPU).",
               "- Response time is defined per event; events only occur when an obstacle enters the 360 mm range "
-              "(a plan that keeps the chair farther away produces none).", ""]
+              "(a plan that keeps the chair farther away produces none); detection-to-command covers every "
+              "avoidance command (definitions: benchmarks/course/response.py).", ""]
     path = out / "table4.md"
     path.write_text("\n".join(lines))
     return path
@@ -105,6 +119,8 @@ def sweep_summary(sw: pd.DataFrame) -> dict:
             "ends": {str(k): int(v) for k, v in sw["end"].value_counts().items()},
             "spl_mean": float(sw["spl"].mean()), "response_events": int(sw["n_response_events"].sum()),
             "response_total_ms_mean": float(resp.mean()) if len(resp) else math.nan,
+            "detect_events": int(sw["n_detect_events"].sum()) if "n_detect_events" in sw else 0,
+            "detect_cmd_total_ms_mean": float(sw["detect_cmd_total_ms"].mean()) if "detect_cmd_total_ms" in sw else math.nan,
             "realtime_factor_mean": float(sw["realtime_factor"].mean())}
 
 
@@ -125,6 +141,9 @@ def run_table4(out: Path, course_id: str, trials: int, run_seed: int, sweep: int
                "realtime_factor_mean": float(trial_rows["realtime_factor"].mean()),
                "response_events": int(trial_rows["n_response_events"].sum()),
                "response_total_ms_mean": float(trial_rows["response_total_ms"].mean()),
+               "detect_events": int(trial_rows["n_detect_events"].sum()) if "n_detect_events" in trial_rows else 0,
+               "detect_cmd_total_ms_mean": (float(trial_rows["detect_cmd_total_ms"].mean())
+                                            if "detect_cmd_total_ms" in trial_rows else math.nan),
                "sweep": None if sw is None or not len(sw) else sweep_summary(sw)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return {"markdown": md, "summary": summary}

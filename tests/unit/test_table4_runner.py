@@ -19,6 +19,9 @@ def _fake_episode(calls):
                 "collision_with": hit, "collision_kind": kind, "min_clearance_m": 0.0 if hit else 0.3,
                 "path_length_m": 18.0, "shortest_m": 17.0, "spl": 0.0 if hit else 17 / 18, "stops": 1,
                 "response_s": 0.1, "response_compute_ms": 5.0, "response_total_ms": 105.0, "n_response_events": 1,
+                "n_entries_unanswered": 0, "detect_cmd_sim_ms": 30.0, "detect_cmd_compute_ms": 10.0,
+                "detect_cmd_total_ms": 40.0, "n_detect_events": 2, "detect_front_m_median": 0.8,
+                "detect_clear_m_median": 0.5,
                 "proc_ms_mean": 3.0, "proc_ms_p95": 5.0, "ramp_ms_mean": 20.0, "plan_ms_mean": 50.0,
                 "plan_ms_max": 90.0, "replans": 10, "sim_s": 20.0, "wall_s": 80.0, "env_wall_s": 60.0,
                 "realtime_factor": 0.25, "stair_steps_total": 0, "stair_steps_climbed": math.nan,
@@ -45,6 +48,7 @@ def test_table4_runs_once_then_reads_the_cache(tmp_path, monkeypatch):
     assert sm["sweep"]["collisions_people"] == 1 and sm["sweep"]["collisions_robot"] == 1
     md = res["markdown"].read_text()
     assert "with people 1" in md and "180 s" in md
+    assert "detection-to-command" in md and "| 40.0 (4 events" in md and sm["detect_events"] == 4
     run_table4(tmp_path, "fig16", 2, 0, 4, None, progress=False)  # resume: only the new variant runs
     assert calls[5:] == ["fig16.r3"]
     assert len(pd.read_csv(tmp_path / "episodes.csv")) == 6
