@@ -28,6 +28,17 @@ reverse, strafe and diagonal moves that keeps the largest predicted clearance an
 costmap) when the mover is coming at it. It resumes once the follow twist is clear by
 ``dyn_margin_m + dyn_hysteresis_m``. A stop-rule stop in front of a tracked mover waits up to
 ``wait_dynamic_s`` (a person standing in the route) before it is avoided like a static obstacle.
+
+Keep walkers in view (issue 14, fig16 trial 2 of 3ec33c8): the cameras and the laser look forward
+only (depth camera about +-29 deg), so a person the tracker lost beside the route is *held* where
+it was last seen (:mod:`planner.tracker`), with no velocity, and when it walks again nothing sees
+it come (trial 2: it walked into the chair's right side). The owner passes the walkers
+(``watch``: tracked or held people and robots seen crossing the site); while one lies within
+``look_m`` of the footprint, the heading target is turned just far enough that it stays within
+``look_half_fov_rad`` of the heading (the mecanum base translates along the plan whatever its
+heading), at most ``gaze_speed`` while the heading is off the plan's; a yielding chair turns in
+place towards it. The tracker then sees a walker start to move, with a velocity, and the
+yield / evade rules above apply.
 """
 
 from __future__ import annotations
@@ -76,12 +87,10 @@ class FollowerParams:
             person or robot standing beside the route may start to move where no sensor looks:
             the cameras and the laser look forward only) the translation speed is capped at
             ``near_blob_speed``.
-        look_m, look_half_fov_rad, look_dwell_s, look_max_s: the look-before-passing turn (see
-            the module docstring): an unseen held mover within ``look_m`` (gap to the footprint)
-            and more than ``look_half_fov_rad`` off the heading (the depth camera's half field of
-            view is 28.9 deg: fovy 45 deg at 4:3; 20 deg keeps a person's width inside it) is
-            turned to until it was in view ``look_dwell_s`` (several depth frames at 10 Hz),
-            at most ``look_max_s``.
+        look_m, look_half_fov_rad, gaze_speed: keep walkers in view (module docstring): a walker
+            within ``look_m`` (gap to the footprint) is kept within ``look_half_fov_rad`` of the
+            heading (the depth camera's half field of view is 28.9 deg: fovy 45 deg at 4:3; 20 deg
+            keeps a person's width inside it); translation at most ``gaze_speed`` meanwhile.
     """
 
     lookahead_m: float = 0.6
@@ -116,8 +125,7 @@ class FollowerParams:
     near_blob_speed: float = 0.4
     look_m: float = 2.5
     look_half_fov_rad: float = 0.35
-    look_dwell_s: float = 0.6
-    look_max_s: float = 4.0
+    gaze_speed: float = 0.4
 
 
 @dataclass(frozen=True)
@@ -166,10 +174,7 @@ class PathFollower:
     _wait_max: float = math.nan
     _blocked_since: float = math.nan
     _idle_since: float = math.nan
-    _looked: set = field(default_factory=set)
-    _look_id: int | None = None
-    _look_t0: float = math.nan
-    _look_in_view: float = math.nan
+    _watch: list = field(default_factory=list)
 
     def _cmd(self, tw: BodyTwist, mode: str, **kw) -> Command:
         return Command(tw, inverse_kinematics(self.geometry, tw), mode, **kw)
@@ -204,7 +209,10 @@ class PathFollower:
         speed = p.v_max * min(1.0, max(dist_goal / p.goal_slow_m, 0.25))
         n = float(np.linalg.norm(v_base))
         v = v_base / n * min(speed, n / 0.3 if n < 0.3 else speed) if n > 1e-9 else np.zeros(2)
-        wz = float(np.clip(p.k_theta * _wrap(float(target[2]) - float(pose[2])), -p.w_max, p.w_max))
+        heading, gazing = self._gaze(pose, float(target[2]))
+        if gazing and np.linalg.norm(v) > p.gaze_speed:  # the cameras do not look along the travel
+            v = v * p.gaze_speed / np.linalg.norm(v)
+        wz = float(np.clip(p.k_theta * _wrap(heading - float(pose[2])), -p.w_max, p.w_max))
         tw = np.array([v[0], v[1], wz])
         if collides is not None:
             for _ in range(4):
@@ -258,44 +266,23 @@ class PathFollower:
                 best, best_gap = tw, g
         return best, best_gap
 
-    def _look(self, t: float, pose: np.ndarray, unseen, collides=None) -> Command | None:
-        """Turn towards an unseen held mover near the route before passing it (module docstring)."""
+    def _gaze(self, pose: np.ndarray, heading: float) -> tuple[float, bool]:
+        """(heading target, gazing): ``heading`` turned just enough that the nearest watched walker
+        within ``look_m`` stays within ``look_half_fov_rad`` of it (module docstring)."""
         p = self.params
-        live = {int(i): (np.asarray(xy, dtype=np.float64), float(r)) for i, xy, r in unseen or ()}
-        if self._look_id is not None and self._look_id not in live:  # seen again or released
-            self._looked.add(self._look_id)
-            self._look_id = None
-        if self._look_id is None:
-            best = None
-            for i, (xy, r) in live.items():
-                if i in self._looked:
-                    continue
-                gap = float(self._gap_to(pose, xy, r))
-                d = xy - pose[:2]
-                bearing = _wrap(math.atan2(d[1], d[0]) - float(pose[2]))
-                if gap <= p.look_m and abs(bearing) > p.look_half_fov_rad and (best is None or gap < best[0]):
-                    best = (gap, i)
-            if best is None:
-                return None
-            self._look_id, self._look_t0, self._look_in_view = best[1], t, math.nan
-        xy, _ = live[self._look_id]
-        d = xy - pose[:2]
-        bearing = _wrap(math.atan2(d[1], d[0]) - float(pose[2]))
-        if abs(bearing) <= p.look_half_fov_rad:
-            if math.isnan(self._look_in_view):
-                self._look_in_view = t
-        else:
-            self._look_in_view = math.nan
-        if (not math.isnan(self._look_in_view) and t - self._look_in_view >= p.look_dwell_s) or t - self._look_t0 >= p.look_max_s:
-            self._looked.add(self._look_id)
-            self._look_id = None
-            return None
-        tw = BodyTwist(0.0, 0.0, float(np.clip(p.k_theta * bearing, -p.w_max, p.w_max)))
-        if collides is not None and collides(state_transition(pose, tw.as_array(), p.horizon_s)):
-            self._looked.add(self._look_id)  # no room to turn: the corners would swing into an obstacle
-            self._look_id = None
-            return None
-        return self._cmd(tw, "look")
+        best = None
+        for xy, r in self._watch:
+            g = self._gap_to(pose, xy, r)
+            if g <= p.look_m and (best is None or g < best[0]):
+                best = (g, xy)
+        if best is None:
+            return heading, False
+        d = best[1] - pose[:2]
+        b = math.atan2(d[1], d[0])
+        rel = _wrap(b - heading)
+        if abs(rel) <= p.look_half_fov_rad:
+            return heading, False
+        return _wrap(b - math.copysign(p.look_half_fov_rad, rel)), True
 
     def _gap_to(self, pose, xy, r) -> float:
         p = self.params
@@ -317,6 +304,12 @@ class PathFollower:
                 return self._cmd(BodyTwist(), "yield", replan=True, min_mover_gap_m=gap)
             ev, g = self._evasion(pose, movers, collides)
             self.mode = "evade" if np.any(ev) else "yield"
+            if self.mode == "yield":  # standing: turn towards a walker out of view (module docstring)
+                heading, gazing = self._gaze(pose, float(pose[2]))
+                turn = np.array([0.0, 0.0, float(np.clip(p.k_theta * _wrap(heading - float(pose[2])), -p.w_max, p.w_max))])
+                if gazing and (collides is None or not collides(state_transition(pose, turn, p.horizon_s))) \
+                        and self.mover_gap(pose, turn, movers) >= p.dyn_margin_m:
+                    ev = turn
             return self._cmd(BodyTwist.from_array(ev), self.mode, min_mover_gap_m=g)
         if not movers:
             return None
@@ -332,7 +325,7 @@ class PathFollower:
 
     def command(self, t: float, pose: np.ndarray, path: np.ndarray | None, goal_xy, obstacles=None,
                 collides=None, near_gap_m: float = math.inf, movers=None, blob_gap_m: float = math.inf,
-                unseen=None) -> Command:
+                watch=None) -> Command:
         """The twist for sim time ``t`` (s), estimated ``pose``, current ``path`` and laser obstacles.
 
         Args:
@@ -351,10 +344,12 @@ class PathFollower:
                 world frame at time ``t`` (:func:`planner.tracker.predicted_movers`), or None.
             blob_gap_m: gap (m) from the footprint to the nearest tracked small object, moving or
                 not (below ``near_blob_m`` the speed is capped at ``near_blob_speed``).
-            unseen: held movers nobody sees now ``[(id, xy (2,), radius m), ...]`` (world): the
-                look-before-passing turn (module docstring).
+            watch: walkers to keep in view ``[(xy (2,), radius m), ...]`` (world; tracked or held,
+                module docstring); None keeps the last list.
         """
         p = self.params
+        if watch is not None:
+            self._watch = [(np.asarray(xy, dtype=np.float64), float(r)) for xy, r in watch]
         dyn = self._dynamic(t, pose, path, goal_xy, collides, movers)
         if dyn is not None:
             return dyn
@@ -381,9 +376,6 @@ class PathFollower:
                     self._avoid_dir = 1.0 if self._avoid_dir <= 0 else -1.0
                 return self._cmd(BodyTwist(), "idle", replan=True)
             self._idle_since = math.nan
-            look = self._look(t, pose, unseen, collides)
-            if look is not None:
-                return look
             tw = self.track(pose, path, goal_xy, collides)
             if not np.any(tw.as_array()) and np.any(self.track(pose, path, goal_xy).as_array()):
                 if math.isnan(self._blocked_since):

@@ -358,9 +358,9 @@ def run_course_episode(course: Course, run_seed: int, trial: int, *, config: Env
         blob_gap = (float(clearance_to_rect(pose, fp.front_x_m, fp.rear_x_m, fp.half_width_m,
                                             np.array([tr.predict(t) if tr.dynamic else tr.xy for tr in live]),
                                             np.array([tr.radius_m for tr in live])).min()) if live else math.inf)
-        unseen = [(tr.id, tr.xy, tr.radius_m + tracker.params.unseen_pad_m) for tr in tracker.held_tracks()]
+        watch = [(m[0], m[2]) for tr, m in zip(dyn, movers) if tr.walker(tracker.params)]  # keep people in view
         cmd = pf.command(t, pose, path, goal, obstacles, collides, near_gap_m=near_gap, movers=movers,
-                         blob_gap_m=blob_gap, unseen=unseen)
+                         blob_gap_m=blob_gap, watch=watch)
         if mode_before == "wait" and pf.mode == "avoid":  # waited long enough: plan around these movers
             no_exempt |= {tr.id for tr, m in zip(dyn, movers) if np.linalg.norm(m[0] - pose[:2]) < 2.0}
         if cmd.replan:

@@ -1,5 +1,7 @@
 """planner.follower: the 360 mm stop rule, wait for dynamic obstacles, lateral avoidance, IK wheel speeds."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -119,18 +121,17 @@ def test_slows_down_beside_a_tracked_object():
     assert np.hypot(near.twist.vx, near.twist.vy) == pytest.approx(p.near_blob_speed)
 
 
-def test_look_turns_to_an_unseen_held_mover_beside_the_route_once():
+def test_gaze_keeps_a_walker_beside_the_route_in_view():
     p = FollowerParams()
-    pf = PathFollower()
-    right = [(7, np.array([1.0, -1.2]), 0.3)]  # beside the route, ~50 deg right of the heading, out of view
-    cmd = pf.command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), unseen=right)
-    assert cmd.mode == "look" and cmd.twist.vx == 0.0 and cmd.twist.vy == 0.0 and cmd.twist.wz < 0
-    # once it is in view for look_dwell_s, the chair follows again and does not look at it again
-    in_view = np.array([0.0, 0.0, -0.87])
-    assert pf.command(0.1, in_view, PATH, (5.0, 0.0), (), unseen=right).mode == "look"
-    assert pf.command(0.1 + p.look_dwell_s, in_view, PATH, (5.0, 0.0), (), unseen=right).mode == "follow"
-    assert pf.command(1.0, np.zeros(3), PATH, (5.0, 0.0), (), unseen=right).mode == "follow"
-    # far away or ahead in view: no look
-    far = [(8, np.array([1.0, -4.0]), 0.3)]
-    ahead = [(9, np.array([3.0, 0.2]), 0.3)]
-    assert PathFollower().command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), unseen=far + ahead).mode == "follow"
+    right = [(np.array([1.0, -1.2]), 0.3)]  # beside the route, ~50 deg right of the heading, out of view
+    cmd = PathFollower().command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), watch=right)
+    assert cmd.mode == "follow" and cmd.twist.wz < 0 and cmd.twist.vx > 0  # turns towards it, drives on
+    assert math.hypot(cmd.twist.vx, cmd.twist.vy) <= p.gaze_speed + 1e-9
+    # facing it already (within the half field of view): no turn beyond the plan's heading
+    facing = np.array([0.0, 0.0, -0.87 + 0.9 * p.look_half_fov_rad])
+    tw = PathFollower().command(0.0, facing, PATH, (5.0, 0.0), (), watch=right).twist
+    assert tw.wz > 0  # back towards the plan's heading (0), the walker stays in view
+    # far away, or ahead in view: plain following at full speed
+    far = [(np.array([1.0, -4.0]), 0.3), (np.array([3.0, 0.2]), 0.3)]
+    free = PathFollower().command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), watch=far)
+    assert free.twist.vx == pytest.approx(p.v_max) and abs(free.twist.wz) < 1e-9
