@@ -268,21 +268,20 @@ class PathFollower:
 
     def _gaze(self, pose: np.ndarray, heading: float) -> tuple[float, bool]:
         """(heading target, gazing): ``heading`` turned just enough that the nearest watched walker
-        within ``look_m`` stays within ``look_half_fov_rad`` of it (module docstring)."""
+        within ``look_m`` that it would leave out of view stays within ``look_half_fov_rad`` of it
+        (module docstring)."""
         p = self.params
         best = None
-        for xy, r in self._watch:
+        for xy, r in self._watch:  # the nearest walker that the heading target would leave out of view
             g = self._gap_to(pose, xy, r)
-            if g <= p.look_m and (best is None or g < best[0]):
-                best = (g, xy)
+            d = xy - pose[:2]
+            b = math.atan2(d[1], d[0])
+            rel = _wrap(b - heading)
+            if g <= p.look_m and abs(rel) > p.look_half_fov_rad and (best is None or g < best[0]):
+                best = (g, b, rel)
         if best is None:
             return heading, False
-        d = best[1] - pose[:2]
-        b = math.atan2(d[1], d[0])
-        rel = _wrap(b - heading)
-        if abs(rel) <= p.look_half_fov_rad:
-            return heading, False
-        return _wrap(b - math.copysign(p.look_half_fov_rad, rel)), True
+        return _wrap(best[1] - math.copysign(p.look_half_fov_rad, best[2])), True
 
     def _gap_to(self, pose, xy, r) -> float:
         p = self.params

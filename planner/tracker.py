@@ -299,14 +299,19 @@ class ObstacleTracker:
 
 
 def predicted_movers(tracks: list[Track], t: float, moving_speed: float,
-                     unseen_pad_m: float = 0.0) -> list[tuple[np.ndarray, np.ndarray, float]]:
+                     unseen_pad_m: float = 0.0, min_travel_m: float = 0.0) -> list[tuple[np.ndarray, np.ndarray, float]]:
     """(xy now (2,), velocity (2,), radius m) of each track, extrapolated to ``t``; a track slower
-    than ``moving_speed`` is given zero velocity (it is standing: the stop rule handles it). The
-    radius is the largest blob radius seen plus ``unseen_pad_m`` (:attr:`TrackerParams.unseen_pad_m`)."""
+    than ``moving_speed``, or one that has not been seen ``min_travel_m`` from where it was first
+    seen (:attr:`Track.travel_m`), is given zero velocity (it is standing: the stop rule handles
+    it; a blob that is dynamic only because it stood where the floor had been seen empty, such as
+    a fragment of the depth camera's noise or of a box's edge, jitters by a few centimetres
+    between frames, and its fitted velocity is that jitter, not a motion to predict). The radius
+    is the largest blob radius seen plus ``unseen_pad_m`` (:attr:`TrackerParams.unseen_pad_m`)."""
     out = []
     for tr in tracks:
-        v = tr.velocity if tr.speed > moving_speed else np.zeros(2)
-        out.append((tr.predict(t) if tr.speed > moving_speed else tr.xy, v.copy(), tr.radius_m + unseen_pad_m))
+        moving = tr.speed > moving_speed and tr.travel_m >= min_travel_m
+        v = tr.velocity if moving else np.zeros(2)
+        out.append((tr.predict(t) if moving else tr.xy, v.copy(), tr.radius_m + unseen_pad_m))
     return out
 
 

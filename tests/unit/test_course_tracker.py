@@ -132,3 +132,14 @@ def test_a_dynamic_track_that_stands_still_long_becomes_static():
         t += 0.2
         tr.update(t, [Detection(np.array([2.0, 0.0]), 0.2, moved_in=True)])
     assert not tr.dynamic_tracks(t)
+
+
+def test_predicted_movers_give_no_velocity_to_a_track_that_has_not_travelled():
+    from planner.tracker import Track
+    jitter = Track(0, history=[(0.0, 1.0, 0.0), (0.5, 1.1, 0.0)], velocity=np.array([0.3, 0.0]), dynamic=True,
+                   travel_m=0.1)
+    walker = Track(1, history=[(0.0, 1.0, 0.0), (0.5, 1.1, 0.0)], velocity=np.array([0.3, 0.0]), dynamic=True,
+                   travel_m=0.8)
+    (xy0, v0, _), (xy1, v1, _) = predicted_movers([jitter, walker], 1.5, 0.15, 0.0, min_travel_m=0.6)
+    assert np.all(v0 == 0) and np.allclose(xy0, [1.1, 0.0])
+    assert np.allclose(v1, [0.3, 0.0]) and np.allclose(xy1, [1.4, 0.0])
