@@ -68,8 +68,9 @@ def write_table4(df: pd.DataFrame, sweep: pd.DataFrame | None, out: Path, course
              f"| ramp detector per depth frame (ms, not in the paper) | - | {_fmt(trials['ramp_ms_mean'].mean())} |",
              f"| A* replanning (ms), mean / max | - | {_fmt(trials['plan_ms_mean'].mean())} / "
              f"{_fmt(trials['plan_ms_max'].max())} |",
-             f"| stair recognition / climbing per step | {PAPER['stair_recognition']} | not run: no stair-climbing "
-             f"model (docs/closed_loop.md); the course's stair block is planned around |",
+             f"| stair recognition / climbing per step | {PAPER['stair_recognition']} | not run in the loop: the "
+             f"stair variant (models/wheelchair_stairs) climbs the course's block only in isolation (climb.py, "
+             f"docs/closed_loop.md); the loop drives models/wheelchair and plans around the stair block |",
              f"| CNN obstacle type accuracy | {PAPER['cnn_accuracy']} | not run: the CNN is not in the loop yet |",
              f"| collisions (chair contacts with any obstacle or person) | - | {int(trials['collisions'].sum())} |",
              f"| minimum clearance (m) | - | {_fmt(trials['min_clearance_m'].min(), '{:.3f}')} |",
