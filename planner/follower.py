@@ -77,7 +77,7 @@ class FollowerParams:
         dyn_horizon_s, dyn_dt_s: rollout horizon and step of the moving-obstacle check.
         dyn_margin_m: smallest predicted gap between the footprint and a mover that is accepted.
         dyn_hysteresis_m: extra gap needed to resume after a yield or an evasion.
-        evade_speed: speed of the evasion candidates (m/s).
+        evade_speed: speed of the evasion candidates (m/s; 16 directions, then the same at ``v_max``).
         wait_dynamic_s: longest wait in front of a tracked mover before avoiding it as static.
         standing_horizon_s, standing_margin_m: the same check against standing movers (beside
             the chair, where the forward stop rule does not look).
@@ -251,9 +251,12 @@ class PathFollower:
     def _evasion(self, pose, movers, collides) -> tuple[np.ndarray, float]:
         """Stop when that keeps ``dyn_margin_m``; else the candidate twist with the largest predicted
         mover gap that stays off the costmap's obstacles (eq. 20 checks at 0.5 and 1 s)."""
-        e = self.params.evade_speed
-        d = e / math.sqrt(2)
-        cands = [(0.0, 0.0), (-e, 0.0), (0.0, e), (0.0, -e), (-d, d), (-d, -d), (d, d), (d, -d), (e, 0.0)]
+        p = self.params
+        # 16 directions at the evasion speed, then at v_max (the faster one only when it keeps 5 cm
+        # more): a person walking at 0.5 m/s outruns a chair backing away at 0.4 m/s along its path
+        # (fig16 trial 2 of 14b816d); crossing out of its path, or faster, keeps clear
+        ang = np.arange(16) * (2 * math.pi / 16)
+        cands = [(0.0, 0.0)] + [(e * math.cos(a), e * math.sin(a)) for e in (p.evade_speed, p.v_max) for a in ang]
         best, best_gap = np.zeros(3), self.mover_gap(pose, np.zeros(3), movers)
         if best_gap >= self.params.dyn_margin_m:  # standing still is safe: yield
             return best, best_gap
