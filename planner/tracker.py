@@ -38,13 +38,6 @@ class TrackerParams:
     Attributes:
         cell_m: blob grid cell (m).
         min_cells: blobs with fewer occupied cells are noise.
-        min_points: ... and blobs with fewer points (the depth camera's scattered floor returns and
-            flying pixels behind edges make blobs of 2-9 points; the course's person gives
-            hundreds of points at 2-4 m, the small robot 9-22 at 3.5 m: fig16 trials, commit 14b816d).
-        min_hit_ratio: a track becomes dynamic only while it was detected in at least this share of
-            the frames since it was born (over the last ``window_s``): noise blobs flicker (they
-            come and go between frames and neighbouring ones are associated into one track), a
-            person or robot in view is seen in every frame.
         max_radius_m: blobs larger than this (walls, stair blocks) are structure, not tracked.
         gate_m: largest distance between a track's prediction and a detection to associate them.
         window_s: velocity fit window (s).
@@ -83,8 +76,6 @@ class TrackerParams:
 
     cell_m: float = 0.10
     min_cells: int = 2
-    min_points: int = 6
-    min_hit_ratio: float = 0.8
     max_radius_m: float = 0.6
     gate_m: float = 0.6
     window_s: float = 1.2
@@ -192,8 +183,6 @@ def blobs_from_points(xy: np.ndarray, params: TrackerParams = TrackerParams()) -
     for k in range(1, n):
         if stats[k, cv2.CC_STAT_AREA] < params.min_cells:
             continue
-        if int(np.count_nonzero(point_label == k)) < params.min_points:
-            continue
         rows, cols = np.nonzero(labels == k)
         pts = (np.c_[cols, rows] + lo + 0.5) * c
         centre = pts.mean(axis=0)
@@ -212,13 +201,11 @@ class ObstacleTracker:
         self.params = params
         self.tracks: list[Track] = []
         self._next = 0
-        self._frames: list[float] = []  # times of the recent frames (for the hit ratio)
         self._lost: list[tuple[float, np.ndarray]] = []  # (t_last, xy) of dropped dynamic tracks
 
     def update(self, t: float, detections: list[Detection]) -> None:
         """Associate the detections of one frame taken at sim time ``t`` (s)."""
         p = self.params
-        self._frames = [f for f in self._frames if f >= t - p.window_s] + [float(t)]
         for tr in self.tracks:  # lost dynamic tracks stand where they were last seen
             if tr.walker(p) and not tr.held and t - tr.t_last > p.coast_s:
                 tr.held, tr.velocity = True, np.zeros(2)
@@ -289,16 +276,12 @@ class ObstacleTracker:
                 tr.sensor_first = tr.sensor_last
         rel_ok = (tr.sensor_first is None or d.xy_sensor is None
                   or np.linalg.norm(tr.sensor_last - tr.sensor_first) > p.min_sensor_travel_m)
-        t0 = max(tr.history[0][0], t - p.window_s)  # seen in most frames since it was born (not flickering)
-        frames = sum(1 for f in self._frames if f >= t0 - 1e-9)
-        steady = frames == 0 or sum(1 for h in tr.history if h[0] >= t0 - 1e-9) >= p.min_hit_ratio * frames
-        if tr.speed > p.moving_speed and np.linalg.norm(tr.xy - first) > p.min_travel_m and rel_ok and steady:
+        if tr.speed > p.moving_speed and np.linalg.norm(tr.xy - first) > p.min_travel_m and rel_ok:
             tr.dynamic = True
         tr.moved_in += int(d.moved_in)
         if d.moved_in and tr.moved_in_t0 is None:
             tr.moved_in_t0 = float(t)
-        if (tr.moved_in >= p.moved_in_frames and t - tr.moved_in_t0 >= p.moved_in_s - 1e-9) and not tr.demoted \
-                and steady:
+        if (tr.moved_in >= p.moved_in_frames and t - tr.moved_in_t0 >= p.moved_in_s - 1e-9) and not tr.demoted:
             tr.dynamic = True
         if tr.dynamic and t - tr.history[0][0] >= p.standing_s:
             recent = np.array([h[1:] for h in tr.history if h[0] >= t - p.standing_s])

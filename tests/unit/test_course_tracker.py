@@ -143,19 +143,3 @@ def test_predicted_movers_give_no_velocity_to_a_track_that_has_not_travelled():
     (xy0, v0, _), (xy1, v1, _) = predicted_movers([jitter, walker], 1.5, 0.15, 0.0, min_travel_m=0.6)
     assert np.all(v0 == 0) and np.allclose(xy0, [1.1, 0.0])
     assert np.allclose(v1, [0.3, 0.0]) and np.allclose(xy1, [1.4, 0.0])
-
-
-def test_flickering_blob_is_not_dynamic_and_sparse_blobs_are_noise():
-    tr = ObstacleTracker()
-    for k in range(20):  # 10 Hz; a blob seen every other frame that "moves in" each time (noise)
-        dets = [Detection(np.array([3.0, 1.0]) + 0.05 * (k % 3), 0.15, moved_in=True)] if k % 2 == 0 else []
-        tr.update(0.1 * k, dets)
-    assert tr.dynamic_tracks(1.9) == []
-    steady = ObstacleTracker()
-    for k in range(6):  # the same, seen in every frame: dynamic (it stands where the floor was empty)
-        steady.update(0.1 * k, [Detection(np.array([3.0, 1.0]), 0.15, moved_in=True)])
-    assert len(steady.dynamic_tracks(0.5)) == 1
-    p = TrackerParams()
-    few = np.array([[1.0, 1.0], [1.12, 1.0], [1.05, 1.03]])  # 2 cells, 3 points
-    assert blobs_from_points(few, p) == []
-    assert len(blobs_from_points(np.repeat(few, 2, axis=0), p)) == 1
