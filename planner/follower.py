@@ -260,9 +260,13 @@ class PathFollower:
         best, best_gap = np.zeros(3), self.mover_gap(pose, np.zeros(3), movers)
         if best_gap >= self.params.dyn_margin_m:  # standing still is safe: yield
             return best, best_gap
+        # a footprint already on lethal cells (a mover's painted disc, depth noise under the chair)
+        # would reject every candidate and leave the chair standing in a mover's way (fig16 trial 2
+        # of dd1166a: it yielded 5 s while the person walked into it): then the costmap does not veto
+        stuck = collides is not None and collides(np.asarray(pose, dtype=np.float64))
         for vx, vy in cands[1:]:
             tw = np.array([vx, vy, 0.0])
-            if collides is not None and any(collides(state_transition(pose, tw, h)) for h in (0.5, 1.0)):
+            if collides is not None and not stuck and any(collides(state_transition(pose, tw, h)) for h in (0.5, 1.0)):
                 continue
             g = self.mover_gap(pose, tw, movers)
             if g > best_gap + 0.05:
