@@ -263,14 +263,18 @@ class PathFollower:
         # a footprint already on lethal cells (a mover's painted disc, depth noise under the chair)
         # would reject every candidate and leave the chair standing in a mover's way (fig16 trial 2
         # of dd1166a: it yielded 5 s while the person walked into it): then the costmap does not veto
+        # (candidates that stay off lethal cells first; only when none helps, any)
         stuck = collides is not None and collides(np.asarray(pose, dtype=np.float64))
-        for vx, vy in cands[1:]:
-            tw = np.array([vx, vy, 0.0])
-            if collides is not None and not stuck and any(collides(state_transition(pose, tw, h)) for h in (0.5, 1.0)):
-                continue
-            g = self.mover_gap(pose, tw, movers)
-            if g > best_gap + 0.05:
-                best, best_gap = tw, g
+        for veto in ((True, False) if stuck else (True,)):
+            for vx, vy in cands[1:]:
+                tw = np.array([vx, vy, 0.0])
+                if veto and collides is not None and any(collides(state_transition(pose, tw, h)) for h in (0.5, 1.0)):
+                    continue
+                g = self.mover_gap(pose, tw, movers)
+                if g > best_gap + 0.05:
+                    best, best_gap = tw, g
+            if np.any(best):
+                break
         return best, best_gap
 
     def _gaze(self, pose: np.ndarray, heading: float) -> tuple[float, bool]:
