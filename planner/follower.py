@@ -91,6 +91,10 @@ class FollowerParams:
             within ``look_m`` (gap to the footprint) is kept within ``look_half_fov_rad`` of the
             heading (the depth camera's half field of view is 28.9 deg: fovy 45 deg at 4:3; 20 deg
             keeps a person's width inside it); translation at most ``gaze_speed`` meanwhile.
+        gaze_turn_max_rad, gaze_bearing_max_rad: the gaze turns the heading at most
+            ``gaze_turn_max_rad`` (46 deg) off the plan's (the laser and the cameras must still see
+            where the chair goes), and only for walkers within ``gaze_bearing_max_rad`` (109 deg) of
+            the plan's heading (one behind the chair cannot be watched while driving on).
     """
 
     lookahead_m: float = 0.6
@@ -126,6 +130,8 @@ class FollowerParams:
     look_m: float = 2.5
     look_half_fov_rad: float = 0.35
     gaze_speed: float = 0.4
+    gaze_turn_max_rad: float = 0.8
+    gaze_bearing_max_rad: float = 1.9
 
 
 @dataclass(frozen=True)
@@ -288,11 +294,14 @@ class PathFollower:
             d = xy - pose[:2]
             b = math.atan2(d[1], d[0])
             rel = _wrap(b - heading)
-            if g <= p.look_m and abs(rel) > p.look_half_fov_rad and (best is None or g < best[0]):
+            if g <= p.look_m and p.look_half_fov_rad < abs(rel) <= p.gaze_bearing_max_rad and (best is None or g < best[0]):
                 best = (g, b, rel)
         if best is None:
             return heading, False
-        return _wrap(best[1] - math.copysign(p.look_half_fov_rad, best[2])), True
+        turn = _wrap(best[1] - math.copysign(p.look_half_fov_rad, best[2]) - heading)
+        # never far off the plan's heading: the laser and the cameras must still see ahead (fig16
+        # trial 0 of 4dcb156 drove into the stair block facing a phantom walker behind it)
+        return _wrap(heading + float(np.clip(turn, -p.gaze_turn_max_rad, p.gaze_turn_max_rad))), True
 
     def _gap_to(self, pose, xy, r) -> float:
         p = self.params

@@ -135,3 +135,13 @@ def test_gaze_keeps_a_walker_beside_the_route_in_view():
     far = [(np.array([1.0, -4.0]), 0.3), (np.array([3.0, 0.2]), 0.3)]
     free = PathFollower().command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), watch=far)
     assert free.twist.vx == pytest.approx(p.v_max) and abs(free.twist.wz) < 1e-9
+
+
+def test_gaze_stays_near_the_plan_heading_and_ignores_walkers_behind():
+    p = FollowerParams()
+    pf = PathFollower()
+    pf.command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), watch=[(np.array([0.0, -1.5]), 0.3)])  # 90 deg right
+    heading, gazing = pf._gaze(np.zeros(3), 0.0)
+    assert gazing and -p.gaze_turn_max_rad - 1e-9 <= heading < -p.look_half_fov_rad
+    pf.command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), watch=[(np.array([-1.5, -0.3]), 0.3)])  # behind
+    assert pf._gaze(np.zeros(3), 0.0) == (0.0, False)
