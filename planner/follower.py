@@ -29,7 +29,7 @@ costmap) when the mover is coming at it. It resumes once the follow twist is cle
 ``dyn_margin_m + dyn_hysteresis_m``. A stop-rule stop in front of a tracked mover waits up to
 ``wait_dynamic_s`` (a person standing in the route) before it is avoided like a static obstacle.
 
-Keep walkers in view (issue 14, fig16 trial 2 of 3ec33c8): the cameras and the laser look forward
+Keep walkers in view (opt-in, ``FollowerParams.gaze``; issue 14, fig16 trial 2 of 3ec33c8): the cameras and the laser look forward
 only (depth camera about +-29 deg), so a person the tracker lost beside the route is *held* where
 it was last seen (:mod:`planner.tracker`), with no velocity, and when it walks again nothing sees
 it come (trial 2: it walked into the chair's right side). The owner passes the walkers
@@ -87,6 +87,12 @@ class FollowerParams:
             person or robot standing beside the route may start to move where no sensor looks:
             the cameras and the laser look forward only) the translation speed is capped at
             ``near_blob_speed``.
+        gaze: keep walkers in view (module docstring); off by default: on fig16's three trials
+            with it (and ``evade_fast``, commit 79347ff) 0/3 reached the goal against 1/3 without
+            (docs/closed_loop.md, round 5).
+        evade_fast: evasion candidates in 16 directions at ``evade_speed`` and at ``v_max``, and
+            a chair already on lethal cells may take a candidate the costmap vetoes when no
+            other helps; off: round 4's 8 directions at ``evade_speed`` (the default, as ``gaze``).
         look_m, look_half_fov_rad, gaze_speed: keep walkers in view (module docstring): a walker
             within ``look_m`` (gap to the footprint) is kept within ``look_half_fov_rad`` of the
             heading (the depth camera's half field of view is 28.9 deg: fovy 45 deg at 4:3; 20 deg
@@ -127,6 +133,8 @@ class FollowerParams:
     idle_s: float = 1.5
     near_blob_m: float = 1.0
     near_blob_speed: float = 0.4
+    gaze: bool = False
+    evade_fast: bool = False
     look_m: float = 2.5
     look_half_fov_rad: float = 0.35
     gaze_speed: float = 0.4
@@ -261,8 +269,13 @@ class PathFollower:
         # 16 directions at the evasion speed, then at v_max (the faster one only when it keeps 5 cm
         # more): a person walking at 0.5 m/s outruns a chair backing away at 0.4 m/s along its path
         # (fig16 trial 2 of 14b816d); crossing out of its path, or faster, keeps clear
-        ang = np.arange(16) * (2 * math.pi / 16)
-        cands = [(0.0, 0.0)] + [(e * math.cos(a), e * math.sin(a)) for e in (p.evade_speed, p.v_max) for a in ang]
+        if p.evade_fast:
+            ang = np.arange(16) * (2 * math.pi / 16)
+            cands = [(0.0, 0.0)] + [(e * math.cos(a), e * math.sin(a)) for e in (p.evade_speed, p.v_max) for a in ang]
+        else:  # round 4's candidates, in its order (ties keep the first)
+            e = p.evade_speed
+            d = e / math.sqrt(2)
+            cands = [(0.0, 0.0), (-e, 0.0), (0.0, e), (0.0, -e), (-d, d), (-d, -d), (d, d), (d, -d), (e, 0.0)]
         best, best_gap = np.zeros(3), self.mover_gap(pose, np.zeros(3), movers)
         if best_gap >= self.params.dyn_margin_m:  # standing still is safe: yield
             return best, best_gap
@@ -270,7 +283,7 @@ class PathFollower:
         # would reject every candidate and leave the chair standing in a mover's way (fig16 trial 2
         # of dd1166a: it yielded 5 s while the person walked into it): then the costmap does not veto
         # (candidates that stay off lethal cells first; only when none helps, any)
-        stuck = collides is not None and collides(np.asarray(pose, dtype=np.float64))
+        stuck = p.evade_fast and collides is not None and collides(np.asarray(pose, dtype=np.float64))
         for veto in ((True, False) if stuck else (True,)):
             for vx, vy in cands[1:]:
                 tw = np.array([vx, vy, 0.0])
@@ -289,7 +302,7 @@ class PathFollower:
         (module docstring)."""
         p = self.params
         best = None
-        for xy, r in self._watch:  # the nearest walker that the heading target would leave out of view
+        for xy, r in (self._watch if p.gaze else ()):  # the nearest walker that the heading target would leave out of view
             g = self._gap_to(pose, xy, r)
             d = xy - pose[:2]
             b = math.atan2(d[1], d[0])

@@ -68,6 +68,9 @@ class TrackerParams:
             was first seen (a person or robot crossing the site, not a fragment of a large
             structure whose centroid drifts as the chair's view of it changes); only walkers are
             held when lost.
+        predict_min_travel_m: :func:`predicted_movers` gives a track a velocity only once it
+            travelled this far (0: round 4's behaviour, the default; 0.6 was tried in round 5 and
+            is not the default, docs/closed_loop.md).
         max_speed: velocity estimates are clipped to this (m/s; a person walks <= 2 m/s).
         inherit_m, inherit_s: a new track born within ``inherit_m`` of where a dynamic track was
             last seen, at most ``inherit_s`` ago, is dynamic from the start (the same mover, lost
@@ -94,6 +97,7 @@ class TrackerParams:
     unseen_pad_m: float = 0.15
     hold_s: float = 60.0
     walker_m: float = 1.5
+    predict_min_travel_m: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -313,7 +313,7 @@ def run_course_episode(course: Course, run_seed: int, trial: int, *, config: Env
                         cm.clear_disc(old, np.full(len(old), tr.radius_m + 0.1))
         dyn = tracker.dynamic_tracks(t)
         movers = predicted_movers(dyn, t, tracker.params.moving_speed, tracker.params.unseen_pad_m,
-                                  tracker.params.min_travel_m)
+                                  tracker.params.predict_min_travel_m)
         # Standing dynamic tracks are exempt from the planner's lethal mask (the chair waits for a
         # person in its way, as the paper does); walking ones are planned around like the rest.
         # Only walkers (seen crossing >= 1.5 m) are exempt: a fragment of a large structure (the

@@ -122,26 +122,37 @@ def test_slows_down_beside_a_tracked_object():
 
 
 def test_gaze_keeps_a_walker_beside_the_route_in_view():
-    p = FollowerParams()
+    p = FollowerParams(gaze=True)
     right = [(np.array([1.0, -1.2]), 0.3)]  # beside the route, ~50 deg right of the heading, out of view
-    cmd = PathFollower().command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), watch=right)
+    cmd = PathFollower(p).command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), watch=right)
     assert cmd.mode == "follow" and cmd.twist.wz < 0 and cmd.twist.vx > 0  # turns towards it, drives on
     assert math.hypot(cmd.twist.vx, cmd.twist.vy) <= p.gaze_speed + 1e-9
     # facing it already (within the half field of view): no turn beyond the plan's heading
     facing = np.array([0.0, 0.0, -0.87 + 0.9 * p.look_half_fov_rad])
-    tw = PathFollower().command(0.0, facing, PATH, (5.0, 0.0), (), watch=right).twist
+    tw = PathFollower(p).command(0.0, facing, PATH, (5.0, 0.0), (), watch=right).twist
     assert tw.wz > 0  # back towards the plan's heading (0), the walker stays in view
     # far away, or ahead in view: plain following at full speed
     far = [(np.array([1.0, -4.0]), 0.3), (np.array([3.0, 0.2]), 0.3)]
-    free = PathFollower().command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), watch=far)
+    free = PathFollower(p).command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), watch=far)
     assert free.twist.vx == pytest.approx(p.v_max) and abs(free.twist.wz) < 1e-9
 
 
 def test_gaze_stays_near_the_plan_heading_and_ignores_walkers_behind():
-    p = FollowerParams()
-    pf = PathFollower()
+    p = FollowerParams(gaze=True)
+    pf = PathFollower(p)
     pf.command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), watch=[(np.array([0.0, -1.5]), 0.3)])  # 90 deg right
     heading, gazing = pf._gaze(np.zeros(3), 0.0)
     assert gazing and -p.gaze_turn_max_rad - 1e-9 <= heading < -p.look_half_fov_rad
     pf.command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), watch=[(np.array([-1.5, -0.3]), 0.3)])  # behind
     assert pf._gaze(np.zeros(3), 0.0) == (0.0, False)
+
+
+def test_gaze_and_fast_evasion_are_off_by_default():
+    right = [(np.array([1.0, -1.2]), 0.3)]
+    cmd = PathFollower().command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), watch=right)
+    assert cmd.mode == "follow" and abs(cmd.twist.wz) < 1e-9 and cmd.twist.vx == pytest.approx(FollowerParams().v_max)
+    head_on = _mover((2.5, 0.0), (-0.6, 0.0))
+    slow = PathFollower().command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), movers=head_on)
+    fast = PathFollower(FollowerParams(evade_fast=True)).command(0.0, np.zeros(3), PATH, (5.0, 0.0), (), movers=head_on)
+    assert math.hypot(slow.twist.vx, slow.twist.vy) == pytest.approx(FollowerParams().evade_speed)
+    assert fast.mode == "evade" and fast.min_mover_gap_m >= slow.min_mover_gap_m
