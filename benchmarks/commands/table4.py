@@ -40,7 +40,38 @@ def run(args) -> int:
            f"--seed {args.seed} --workers {args.workers}" + (f" --max-wall-s {args.max_wall_s:g}" if args.max_wall_s else ""))
     md = res["markdown"].read_text().split("\n")
     md.insert(1, f"\nCommand: `{cmd}` (episodes are read from the cache in `{args.out}/shards` where present).")
+    stairs = course_by_id(args.course).stairs
+    if stairs is not None:  # the stair row: measured on the variant in isolation, said so
+        k = md.index("## Per trial") if "## Per trial" in md else len(md)
+        md[k:k] = [*_isolated_climb(stairs), ""]
     res["markdown"].write_text("\n".join(md))
     print(res["markdown"].read_text().split("## Per trial")[0].rstrip())
     print(f"\nreport: {res['markdown']}")
     return 0
+
+
+def _isolated_climb(stairs) -> list[str]:
+    """The stair-climbing variant driven at this course's stair block on its own
+    (models/wheelchair_stairs/climb.py, MuJoCo state only): markdown lines. Not a loop result:
+    the variant's wheels have no rollers (it drives straight only, so it cannot follow the
+    holonomic planner's twists) and the loop's sensors ride on models/wheelchair."""
+    import importlib.util
+
+    from benchmarks.machine import REPO
+    path = REPO / "models" / "wheelchair_stairs" / "climb.py"
+    spec = importlib.util.spec_from_file_location("wheelchair_stairs_climb", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    r = mod.run(riser=stairs.riser_m, tread=stairs.tread_m, steps=stairs.steps, landing=stairs.landing_m, t_end=20.0)
+    if "error" in r:
+        return ["## Stairs (the variant in isolation, not in the loop)", "", f"climb.py: {r['error']}"]
+    down = (f"back on the floor beyond the block after {r['time_to_floor_beyond_block_s']:.2f} s"
+            if r["back_on_floor_beyond_block"] else "not back on the floor beyond the block within 20 s")
+    return ["## Stairs (the variant in isolation, not in the loop)", "",
+            f"`python models/wheelchair_stairs/climb.py --riser {stairs.riser_m:g} --tread {stairs.tread_m:g} "
+            f"--steps {stairs.steps} --landing {stairs.landing_m:g}` (shafts at {r['shaft_speed_rad_s']:g} rad/s, "
+            f"physics state only): front clusters up {r['front_clusters_highest_step']}/{stairs.steps} steps, rear "
+            f"clusters up {r['rear_clusters_highest_step']}/{stairs.steps}, {down}; seat tilt <= "
+            f"{r['seat_tilt_max_deg']:.1f} deg. Table 4's stair row stays \"not run in the loop\": the variant's "
+            f"wheels have no rollers (it drives straight only, it cannot follow the planner's holonomic twists) "
+            f"and the loop's sensors ride on models/wheelchair, which plans around the block."]

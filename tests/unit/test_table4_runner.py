@@ -62,3 +62,12 @@ def test_sweep_summary_counts_kinds():
     sm = sweep_summary(df)
     assert (sm["collisions_people"], sm["collisions_static"], sm["collisions_robot"]) == (1, 1, 0)
     assert sm["response_events"] == 3 and sm["response_total_ms_mean"] == 90.0
+
+
+def test_stair_section_is_the_isolated_climb_and_says_so():
+    from benchmarks.commands.table4 import _isolated_climb
+    from scenarios.course import course_by_id
+
+    lines = _isolated_climb(course_by_id("fig16").stairs)
+    text = "\n".join(lines)
+    assert "not in the loop" in lines[0] and "up 3/3 steps" in text and "back on the floor beyond the block" in text
