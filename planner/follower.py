@@ -28,6 +28,17 @@ reverse, strafe and diagonal moves that keeps the largest predicted clearance an
 costmap) when the mover is coming at it. It resumes once the follow twist is clear by
 ``dyn_margin_m + dyn_hysteresis_m``. A stop-rule stop in front of a tracked mover waits up to
 ``wait_dynamic_s`` (a person standing in the route) before it is avoided like a static obstacle.
+
+Keep walkers in view (opt-in, ``FollowerParams.gaze``; issue 14, fig16 trial 2 of 3ec33c8): the cameras and the laser look forward
+only (depth camera about +-29 deg), so a person the tracker lost beside the route is *held* where
+it was last seen (:mod:`planner.tracker`), with no velocity, and when it walks again nothing sees
+it come (trial 2: it walked into the chair's right side). The owner passes the walkers
+(``watch``: tracked or held people and robots seen crossing the site); while one lies within
+``look_m`` of the footprint, the heading target is turned just far enough that it stays within
+``look_half_fov_rad`` of the heading (the mecanum base translates along the plan whatever its
+heading), at most ``gaze_speed`` while the heading is off the plan's; a yielding chair turns in
+place towards it. The tracker then sees a walker start to move, with a velocity, and the
+yield / evade rules above apply.
 """
 
 from __future__ import annotations
@@ -39,6 +50,7 @@ import numpy as np
 
 from core.kinematics import BodyTwist, MecanumGeometry, inverse_kinematics, state_transition
 from core.robot import WHEELCHAIR, WHEELCHAIR_DIMS
+from planner.movers import MoverChecks, _wrap
 
 
 @dataclass(frozen=True)
@@ -66,7 +78,7 @@ class FollowerParams:
         dyn_horizon_s, dyn_dt_s: rollout horizon and step of the moving-obstacle check.
         dyn_margin_m: smallest predicted gap between the footprint and a mover that is accepted.
         dyn_hysteresis_m: extra gap needed to resume after a yield or an evasion.
-        evade_speed: speed of the evasion candidates (m/s).
+        evade_speed: speed of the evasion candidates (m/s; 16 directions, then the same at ``v_max``).
         wait_dynamic_s: longest wait in front of a tracked mover before avoiding it as static.
         standing_horizon_s, standing_margin_m: the same check against standing movers (beside
             the chair, where the forward stop rule does not look).
@@ -76,6 +88,20 @@ class FollowerParams:
             person or robot standing beside the route may start to move where no sensor looks:
             the cameras and the laser look forward only) the translation speed is capped at
             ``near_blob_speed``.
+        gaze: keep walkers in view (module docstring); off by default: on fig16's three trials
+            with it (and ``evade_fast``, commit 79347ff) 0/3 reached the goal against 1/3 without
+            (docs/closed_loop.md, round 5).
+        evade_fast: evasion candidates in 16 directions at ``evade_speed`` and at ``v_max``, and
+            a chair already on lethal cells may take a candidate the costmap vetoes when no
+            other helps; off: round 4's 8 directions at ``evade_speed`` (the default, as ``gaze``).
+        look_m, look_half_fov_rad, gaze_speed: keep walkers in view (module docstring): a walker
+            within ``look_m`` (gap to the footprint) is kept within ``look_half_fov_rad`` of the
+            heading (the depth camera's half field of view is 28.9 deg: fovy 45 deg at 4:3; 20 deg
+            keeps a person's width inside it); translation at most ``gaze_speed`` meanwhile.
+        gaze_turn_max_rad, gaze_bearing_max_rad: the gaze turns the heading at most
+            ``gaze_turn_max_rad`` (46 deg) off the plan's (the laser and the cameras must still see
+            where the chair goes), and only for walkers within ``gaze_bearing_max_rad`` (109 deg) of
+            the plan's heading (one behind the chair cannot be watched while driving on).
     """
 
     lookahead_m: float = 0.6
@@ -108,6 +134,13 @@ class FollowerParams:
     idle_s: float = 1.5
     near_blob_m: float = 1.0
     near_blob_speed: float = 0.4
+    gaze: bool = False
+    evade_fast: bool = False
+    look_m: float = 2.5
+    look_half_fov_rad: float = 0.35
+    gaze_speed: float = 0.4
+    gaze_turn_max_rad: float = 0.8
+    gaze_bearing_max_rad: float = 1.9
 
 
 @dataclass(frozen=True)
@@ -132,16 +165,12 @@ class Command:
     min_mover_gap_m: float = math.inf
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
-
-
 def _moving(movers) -> list:
     return [m for m in movers or () if np.any(np.asarray(m[1]) != 0)]
 
 
 @dataclass
-class PathFollower:
+class PathFollower(MoverChecks):
     """Stateful follower (one per episode)."""
 
     params: FollowerParams = field(default_factory=FollowerParams)
@@ -156,6 +185,7 @@ class PathFollower:
     _wait_max: float = math.nan
     _blocked_since: float = math.nan
     _idle_since: float = math.nan
+    _watch: list = field(default_factory=list)
 
     def _cmd(self, tw: BodyTwist, mode: str, **kw) -> Command:
         return Command(tw, inverse_kinematics(self.geometry, tw), mode, **kw)
@@ -190,7 +220,10 @@ class PathFollower:
         speed = p.v_max * min(1.0, max(dist_goal / p.goal_slow_m, 0.25))
         n = float(np.linalg.norm(v_base))
         v = v_base / n * min(speed, n / 0.3 if n < 0.3 else speed) if n > 1e-9 else np.zeros(2)
-        wz = float(np.clip(p.k_theta * _wrap(float(target[2]) - float(pose[2])), -p.w_max, p.w_max))
+        heading, gazing = self._gaze(pose, float(target[2]))
+        if gazing and np.linalg.norm(v) > p.gaze_speed:  # the cameras do not look along the travel
+            v = v * p.gaze_speed / np.linalg.norm(v)
+        wz = float(np.clip(p.k_theta * _wrap(heading - float(pose[2])), -p.w_max, p.w_max))
         tw = np.array([v[0], v[1], wz])
         if collides is not None:
             for _ in range(4):
@@ -200,49 +233,6 @@ class PathFollower:
             else:
                 tw = np.zeros(3)
         return BodyTwist.from_array(tw)
-
-    # ------------------------------------------------------------------ moving obstacles
-    def mover_gap(self, pose: np.ndarray, twist, movers, horizon_s: float | None = None) -> float:
-        """Smallest predicted gap (m) between the footprint driven by ``twist`` (3,) for
-        ``horizon_s`` (default ``dyn_horizon_s``; eq. 20) and the movers
-        ``[(xy (2,), velocity (2,), radius m), ...]``."""
-        if not movers:
-            return math.inf
-        p = self.params
-        horizon = p.dyn_horizon_s if horizon_s is None else horizon_s
-        tw = np.asarray(twist, dtype=np.float64)
-        C = np.array([m[0] for m in movers], dtype=np.float64)
-        V = np.array([m[1] for m in movers], dtype=np.float64)
-        R = np.array([m[2] for m in movers], dtype=np.float64)
-        tk = np.arange(0.0, horizon + 1e-9, p.dyn_dt_s)
-        # eq. 20 from the current pose for every look-ahead time at once (the loop over times,
-        # vectorised: state_transition(pose, tw * tk, 1) == state_transition(pose, tw, tk)).
-        Q = state_transition(np.asarray(pose, dtype=np.float64)[None, :], tw[None, :] * tk[:, None], 1.0)
-        Q[0] = pose
-        D = (C[None, :, :] + V[None, :, :] * tk[:, None, None]) - Q[:, None, :2]  # (T, N, 2) world
-        c, s = np.cos(Q[:, 2])[:, None], np.sin(Q[:, 2])[:, None]
-        xb, yb = c * D[..., 0] + s * D[..., 1], -s * D[..., 0] + c * D[..., 1]
-        dx = np.maximum(np.maximum(p.rear_x_m - xb, xb - p.front_x_m), 0.0)
-        dy = np.maximum(np.abs(yb) - p.half_width_m, 0.0)
-        return float(np.maximum(np.hypot(dx, dy) - R[None, :], 0.0).min())  # as tracker.clearance_to_rect, per time
-
-    def _evasion(self, pose, movers, collides) -> tuple[np.ndarray, float]:
-        """Stop when that keeps ``dyn_margin_m``; else the candidate twist with the largest predicted
-        mover gap that stays off the costmap's obstacles (eq. 20 checks at 0.5 and 1 s)."""
-        e = self.params.evade_speed
-        d = e / math.sqrt(2)
-        cands = [(0.0, 0.0), (-e, 0.0), (0.0, e), (0.0, -e), (-d, d), (-d, -d), (d, d), (d, -d), (e, 0.0)]
-        best, best_gap = np.zeros(3), self.mover_gap(pose, np.zeros(3), movers)
-        if best_gap >= self.params.dyn_margin_m:  # standing still is safe: yield
-            return best, best_gap
-        for vx, vy in cands[1:]:
-            tw = np.array([vx, vy, 0.0])
-            if collides is not None and any(collides(state_transition(pose, tw, h)) for h in (0.5, 1.0)):
-                continue
-            g = self.mover_gap(pose, tw, movers)
-            if g > best_gap + 0.05:
-                best, best_gap = tw, g
-        return best, best_gap
 
     def _dynamic(self, t, pose, path, goal_xy, collides, movers) -> Command | None:
         """Yield / evade / resume decisions for tracked movers; None when they do not apply."""
@@ -255,6 +245,12 @@ class PathFollower:
                 return self._cmd(BodyTwist(), "yield", replan=True, min_mover_gap_m=gap)
             ev, g = self._evasion(pose, movers, collides)
             self.mode = "evade" if np.any(ev) else "yield"
+            if self.mode == "yield":  # standing: turn towards a walker out of view (module docstring)
+                heading, gazing = self._gaze(pose, float(pose[2]))
+                turn = np.array([0.0, 0.0, float(np.clip(p.k_theta * _wrap(heading - float(pose[2])), -p.w_max, p.w_max))])
+                if gazing and (collides is None or not collides(state_transition(pose, turn, p.horizon_s))) \
+                        and self.mover_gap(pose, turn, movers) >= p.dyn_margin_m:
+                    ev = turn
             return self._cmd(BodyTwist.from_array(ev), self.mode, min_mover_gap_m=g)
         if not movers:
             return None
@@ -269,7 +265,8 @@ class PathFollower:
         return None
 
     def command(self, t: float, pose: np.ndarray, path: np.ndarray | None, goal_xy, obstacles=None,
-                collides=None, near_gap_m: float = math.inf, movers=None, blob_gap_m: float = math.inf) -> Command:
+                collides=None, near_gap_m: float = math.inf, movers=None, blob_gap_m: float = math.inf,
+                watch=None) -> Command:
         """The twist for sim time ``t`` (s), estimated ``pose``, current ``path`` and laser obstacles.
 
         Args:
@@ -288,8 +285,12 @@ class PathFollower:
                 world frame at time ``t`` (:func:`planner.tracker.predicted_movers`), or None.
             blob_gap_m: gap (m) from the footprint to the nearest tracked small object, moving or
                 not (below ``near_blob_m`` the speed is capped at ``near_blob_speed``).
+            watch: walkers to keep in view ``[(xy (2,), radius m), ...]`` (world; tracked or held,
+                module docstring); None keeps the last list.
         """
         p = self.params
+        if watch is not None:
+            self._watch = [(np.asarray(xy, dtype=np.float64), float(r)) for xy, r in watch]
         dyn = self._dynamic(t, pose, path, goal_xy, collides, movers)
         if dyn is not None:
             return dyn
