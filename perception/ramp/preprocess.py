@@ -242,8 +242,9 @@ def prepare(obj, params: RampParams, up_cam, intrinsics=None) -> Prepared:
         if intr is None:
             return _routed(_grid_from_points(obj, params, up), "grid_points")
         # the depth image: z of the pixels (NaN, inf or <= 0 as in a Frame's depth); x and y are
-        # those of the fitted camera
-        z = np.array(obj[:, :, 2], dtype=np.float32)
+        # those of the fitted camera. A float32 array's z is used in place (a strided view: the
+        # kernels and the gathers read it as it is, only the rows OpenCV reads are copied)
+        z = obj[:, :, 2] if obj.dtype == np.float32 else np.array(obj[:, :, 2], dtype=np.float32)
         return _routed(_grid_from_depth(z, intr, params, up), "grid_pinhole")
     if not ((obj.ndim == 2 and obj.shape[1] == 3) or (obj.ndim == 3 and obj.shape[2] == 3)):
         return Prepared(reason="bad_shape", up=up)
@@ -334,16 +335,20 @@ def _grid_from_depth(depth, intr, params: RampParams, up) -> Prepared:
     if h < 3 or w < 3:
         return Prepared(reason="too_few_points", up=up)
     d = depth[: h * s, : w * s]  # a view: OpenCV and the gathers take row strides
-    if d.dtype != np.float32 or d.strides[1] != 4:
+    if d.dtype != np.float32:
         d = np.ascontiguousarray(d, dtype=np.float32)
+
+    def rows(a):  # OpenCV takes row strides, not element strides (the z of an (H, W, 3) array)
+        return a if a.strides[1] == 4 else np.ascontiguousarray(a)
+
     # Block means over every other row of each block when blocks are >= 4 px (32 of 64 pixels
     # at 8 px: half the memory traffic of the full mean, noise / 5.7 instead of / 8).
     # Pixel u has centre u (OpenCV convention); block j covers u in [j s, j s + s - 1].
     if s >= 4 and s % 2 == 0:
-        db = _present_mean(d[::2], w, h, s // 2, s)
+        db = _present_mean(rows(d[::2]), w, h, s // 2, s)
         row_c = (s - 2) / 2.0  # mean of the sampled rows 0, 2, ..., s - 2 of a block
     else:
-        db = _present_mean(d, w, h, s, s) if s > 1 else d.copy()
+        db = _present_mean(rows(d), w, h, s, s) if s > 1 else np.array(d)
         row_c = (s - 1) / 2.0
     xs, ys, ray = _rays(w, h, s, float(intr.fx), float(intr.fy), float(intr.cx), float(intr.cy), row_c)
     # range, distance cut, outliers (_outliers_ok) and the points in one pass (kernels.grid_cells)
