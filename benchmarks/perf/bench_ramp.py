@@ -97,15 +97,11 @@ def hot_loop(frames, params, iters: int) -> dict:
     return out
 
 
-def interleaved(params, iters: int, seed: int) -> dict:
-    """Render-then-detect loop on a MuJoCo ramp scene (chair jittered per frame); also the same frame
-    detected again at once (``repeat_*``): ``cpu_excess`` = interleaved / repeat CPU median is what
-    interleaving costs the detector beyond its own work."""
-    from perception.ramp import detect_ramps
+def render_scene(seed: int):
+    """The rendered bench scene (a 4.76 deg ramp seen at 15 deg, 0.8 m) and its indoor depth noise."""
     from scenarios.model import scenario_from_dict
-    from sim.render import Renderer
-    from sim.scene import build_scene, place_chair, viewpoint_pose
-    from sim.sensors import DepthNoise, capture, params_for_condition
+    from sim.scene import build_scene
+    from sim.sensors import DepthNoise, params_for_condition
 
     scenario = scenario_from_dict({
         "id": "bench_ramp", "seed": seed,
@@ -113,8 +109,20 @@ def interleaved(params, iters: int, seed: int) -> dict:
         "viewpoint": {"offset_angle_deg": 15.0, "distance_m": 0.8},
     }, source="bench_ramp")
     scene = build_scene(scenario)
+    return scene, DepthNoise(scene.intrinsics, params_for_condition("indoor"), np.random.SeedSequence([seed, 2]))
+
+
+def interleaved(params, iters: int, seed: int) -> dict:
+    """Render-then-detect loop on a MuJoCo ramp scene (chair jittered per frame); also the same frame
+    detected again at once (``repeat_*``): ``cpu_excess`` = interleaved / repeat CPU median is what
+    interleaving costs the detector beyond its own work."""
+    from perception.ramp import detect_ramps
+    from sim.render import Renderer
+    from sim.scene import place_chair, viewpoint_pose
+    from sim.sensors import capture
+
+    scene, noise = render_scene(seed)
     intr = scene.intrinsics
-    noise = DepthNoise(intr, params_for_condition("indoor"), np.random.SeedSequence([seed, 2]))
     found, rows = 0, []  # per frame: render wall, render CPU, detect wall, detect CPU, repeat wall, repeat CPU
     with Renderer(scene.model, intr.width, intr.height) as r:
         for i in range(iters + 5):

@@ -81,18 +81,12 @@ def _same(a, b) -> bool:
 
 
 def _rendered(n: int, seed: int):
-    from scenarios.model import scenario_from_dict
+    from benchmarks.perf.bench_ramp import render_scene
     from sim.render import Renderer
-    from sim.scene import build_scene, place_chair, viewpoint_pose
-    from sim.sensors import DepthNoise, capture, params_for_condition
+    from sim.scene import place_chair, viewpoint_pose
+    from sim.sensors import capture
 
-    scenario = scenario_from_dict({
-        "id": "bench_ramp", "seed": seed,
-        "structure": {"kind": "ramp", "ramps": [{"slope_deg": 4.76, "run_m": 2.0, "width_m": 1.2, "top_landing_m": 1.5}]},
-        "viewpoint": {"offset_angle_deg": 15.0, "distance_m": 0.8},
-    }, source="bench_ramp")
-    scene = build_scene(scenario)
-    noise = DepthNoise(scene.intrinsics, params_for_condition("indoor"), np.random.SeedSequence([seed, 2]))
+    scene, noise = render_scene(seed)
     out = []
     with Renderer(scene.model, scene.intrinsics.width, scene.intrinsics.height) as r:
         for i in range(5, 5 + n):
