@@ -32,6 +32,29 @@ def surface_normals(P: np.ndarray):
     return du, dv, n, _normals(P, du, dv, n)
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _one_sided(P, v, u, sv, su, has_fwd, has_bwd):
+    """The one-sided difference at (v, u) along (sv, su): the forward one unless the backward one
+    is smaller, or the forward one is missing and the backward one finite (NaN outside the image)."""
+    nan = np.nan
+    if has_fwd:
+        f0 = P[v + sv, u + su, 0] - P[v, u, 0]
+        f1 = P[v + sv, u + su, 1] - P[v, u, 1]
+        f2 = P[v + sv, u + su, 2] - P[v, u, 2]
+        nf = (f0 * f0 + f2 * f2) + f1 * f1
+    else:
+        f0 = f1 = f2 = nf = nan
+    if has_bwd:
+        b0 = P[v, u, 0] - P[v - sv, u - su, 0]
+        b1 = P[v, u, 1] - P[v - sv, u - su, 1]
+        b2 = P[v, u, 2] - P[v - sv, u - su, 2]
+        nb = (b0 * b0 + b2 * b2) + b1 * b1
+    else:
+        b0 = b1 = b2 = nb = nan
+    ub = (not nf <= nb) & np.isfinite(nb)  # selects, not jumps: the side is data-dependent
+    return (b0 if ub else f0), (b1 if ub else f1), (b2 if ub else f2)
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _normals(P, du, dv, n):
     """Fill (du, dv, n) as ``sim.laser._surface_normals`` does; per pixel the one-sided difference
@@ -45,46 +68,9 @@ def _normals(P, du, dv, n):
         for u in range(W):
             if abs(P[v, u, 0]) == inf or abs(P[v, u, 1]) == inf or abs(P[v, u, 2]) == inf:
                 return False  # NaN payloads of inf - inf: left to numpy's steps
-            # along u
-            if u + 1 < W:
-                f0 = P[v, u + 1, 0] - P[v, u, 0]
-                f1 = P[v, u + 1, 1] - P[v, u, 1]
-                f2 = P[v, u + 1, 2] - P[v, u, 2]
-                nf = (f0 * f0 + f2 * f2) + f1 * f1
-            else:
-                f0 = f1 = f2 = nf = nan
-            if u > 0:
-                b0 = P[v, u, 0] - P[v, u - 1, 0]
-                b1 = P[v, u, 1] - P[v, u - 1, 1]
-                b2 = P[v, u, 2] - P[v, u - 1, 2]
-                nb = (b0 * b0 + b2 * b2) + b1 * b1
-            else:
-                b0 = b1 = b2 = nb = nan
-            ub = (not nf <= nb) & np.isfinite(nb)  # selects, not jumps: the side is data-dependent
-            f0 = b0 if ub else f0
-            f1 = b1 if ub else f1
-            f2 = b2 if ub else f2
-            du[v, u, 0], du[v, u, 1], du[v, u, 2] = f0, f1, f2
-            a0, a1, a2 = f0, f1, f2
-            # along v
-            if v + 1 < H:
-                f0 = P[v + 1, u, 0] - P[v, u, 0]
-                f1 = P[v + 1, u, 1] - P[v, u, 1]
-                f2 = P[v + 1, u, 2] - P[v, u, 2]
-                nf = (f0 * f0 + f2 * f2) + f1 * f1
-            else:
-                f0 = f1 = f2 = nf = nan
-            if v > 0:
-                b0 = P[v, u, 0] - P[v - 1, u, 0]
-                b1 = P[v, u, 1] - P[v - 1, u, 1]
-                b2 = P[v, u, 2] - P[v - 1, u, 2]
-                nb = (b0 * b0 + b2 * b2) + b1 * b1
-            else:
-                b0 = b1 = b2 = nb = nan
-            ub = (not nf <= nb) & np.isfinite(nb)  # selects, not jumps: the side is data-dependent
-            f0 = b0 if ub else f0
-            f1 = b1 if ub else f1
-            f2 = b2 if ub else f2
+            a0, a1, a2 = _one_sided(P, v, u, 0, 1, u + 1 < W, u > 0)  # along u
+            du[v, u, 0], du[v, u, 1], du[v, u, 2] = a0, a1, a2
+            f0, f1, f2 = _one_sided(P, v, u, 1, 0, v + 1 < H, v > 0)  # along v
             dv[v, u, 0], dv[v, u, 1], dv[v, u, 2] = f0, f1, f2
             c0 = a1 * f2 - a2 * f1
             c1 = a2 * f0 - a0 * f2

@@ -33,16 +33,21 @@ def distort(z0, dd, fb, no_return):
     Branch-free rows (a select, not a jump) so that LLVM vectorises the loop."""
     H, W = z0.shape
     out = np.empty((H, W), np.float32)
-    zero = np.float32(0.0)
     for v in range(H):
-        zr, dr, orow = z0[v], dd[v], out[v]
-        for u in range(W):
-            z = zr[u]
-            den = z * dr[u]
-            den = den + fb
-            r = (z * fb) / den
-            orow[u] = r if (z > no_return) & (den > zero) else zero
+        _distort_row(z0[v], dd[v], out[v], fb, no_return)
     return out
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _distort_row(zr, dr, orow, fb, no_return):
+    """One row of :func:`distort` (``orow`` may be ``zr``: each pixel reads only itself)."""
+    zero = np.float32(0.0)
+    for u in range(zr.shape[0]):
+        z = zr[u]
+        den = z * dr[u]
+        den = den + fb
+        r = (z * fb) / den
+        orow[u] = r if (z > no_return) & (den > zero) else zero
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -157,7 +162,6 @@ def _chain(z0, use_d, dd, fb, use1, f1, s1, sc1, use2, f2, s2, sc2, use_q, fbq, 
     Unused slots take any 2-D float32 array."""
     H, W = z0.shape
     out = np.empty((H, W), np.float32)
-    zero = np.float32(0.0)
     z = np.empty(W, np.float32)
     sig1 = np.empty(W, np.float32)
     sig2 = np.empty(W, np.float32)
@@ -168,13 +172,7 @@ def _chain(z0, use_d, dd, fb, use1, f1, s1, sc1, use2, f2, s2, sc2, use_q, fbq, 
         for u in range(W):
             z[u] = zr[u]
         if use_d:
-            dr = dd[v]
-            for u in range(W):
-                a = z[u]
-                den = a * dr[u]
-                den = den + fb
-                r = (a * fb) / den
-                z[u] = r if (a > no_return) & (den > zero) else zero
+            _distort_row(z, dd[v], z, fb, no_return)
         if use1:
             _noise_row(z, sig1, s1, f1[v], sc1, v, no_return)
         if use2:
